@@ -1,0 +1,85 @@
+//! Errors: small `Copy` values, one per distinct reason a call is refused.
+
+use core::fmt;
+
+/// Why a kernel call was refused. A refused call changes nothing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Error {
+    /// A configuration field is out of its range (NaN, infinite, zero, negative, too large).
+    InvalidConfig(ConfigField),
+    /// The box is too small for the cell list (each periodic side needs at least 3 cells).
+    BoxTooSmall,
+    /// The storage lent by the host is smaller than [`crate::StorageSize`] requires.
+    StorageTooSmall,
+    /// A fixed capacity (a cell's slots, a bin count) would be exceeded.
+    Capacity,
+    /// Two spheres would overlap.
+    Overlap,
+    /// A center lies outside the box or below the floor.
+    OutsideBox,
+    /// A value is NaN or infinite.
+    NotFinite,
+    /// A slice has the wrong length (for example positions of another particle count).
+    WrongLength,
+    /// An output buffer is too small.
+    BufferTooSmall,
+    /// An argument is out of range (a tap intensity, a bin width).
+    InvalidArgument,
+    /// An operation (pour or tap) is in progress; finish or cancel it first.
+    Busy,
+    /// There is no operation in progress to advance.
+    Idle,
+    /// The bed has no particles yet: pour or import positions first.
+    Empty,
+    /// After a tap the bed would reach the top of the cell grid: raise `grid_height`.
+    GridTooLow,
+}
+
+/// The configuration field an [`Error::InvalidConfig`] names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[allow(missing_docs)] // each variant is the config field of the same name
+pub enum ConfigField {
+    Particles,
+    BoxX,
+    BoxZ,
+    Beta,
+    Gravity,
+    DeltaPour,
+    DeltaTap,
+    DeltaMin,
+    AdaptInterval,
+    AdaptFactor,
+    SampleInterval,
+    FractionTolerance,
+    HeightTolerance,
+    Passes,
+    MaxTrials,
+    PourFraction,
+    PourAttempts,
+    GridHeight,
+    CellCapacity,
+    SlabMargin,
+    ContactTolerance,
+    ReferenceParticles,
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Error::InvalidConfig(field) => write!(f, "invalid configuration field {field:?}"),
+            Error::BoxTooSmall => f.write_str("box too small for the cell list"),
+            Error::StorageTooSmall => f.write_str("storage smaller than required"),
+            Error::Capacity => f.write_str("fixed capacity exceeded"),
+            Error::Overlap => f.write_str("spheres overlap"),
+            Error::OutsideBox => f.write_str("center outside the box or below the floor"),
+            Error::NotFinite => f.write_str("value is NaN or infinite"),
+            Error::WrongLength => f.write_str("slice has the wrong length"),
+            Error::BufferTooSmall => f.write_str("output buffer too small"),
+            Error::InvalidArgument => f.write_str("argument out of range"),
+            Error::Busy => f.write_str("an operation is in progress"),
+            Error::Idle => f.write_str("no operation in progress"),
+            Error::Empty => f.write_str("no particles placed yet"),
+            Error::GridTooLow => f.write_str("bed would reach the top of the cell grid"),
+        }
+    }
+}

@@ -1,0 +1,743 @@
+//! Hard-sphere Monte Carlo under gravity (PHYSICS.md §1): Metropolis trial moves with an adaptive
+//! step, a random pour, γ-lift and λ-dilation taps, and settling until v (and ȳ) stop changing.
+//!
+//! Units: d = 1, m g = 1. Pour and tap are state machines: `begin_*` starts one, [`Mc::advance`]
+//! runs it for at most a budget of work units (trial moves, or placement attempts), and the
+//! blocking [`Mc::pour`] and [`Mc::tap`] loop over `advance`. Events (adaptation, samples, the cap)
+//! fall on fixed trial counts, so slicing a run into any budgets gives the same bits.
+
+mod cells;
+mod config;
+
+pub use config::{LateralAmplitude, McConfig, SettleRule, PAPER_PARTICLES};
+
+use crate::grid::NeighbourGrid;
+use crate::measure::{self, Bed};
+use crate::rng::Rng;
+use crate::storage::Carver;
+use crate::{Error, Storage, StorageSize, World};
+use cells::SlotCells;
+use config::Derived;
+
+/// A tap.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Tap {
+    /// The paper's tap: lift the whole bed by γ d (`y ← y + γ`), then settle. γ > 0.
+    Lift {
+        /// Lift γ, in d.
+        gamma: f64,
+    },
+    /// Dilation from the floor (`y ← λ y`) with random lateral perturbations, then settle. λ > 1.
+    Dilate {
+        /// Dilation factor λ.
+        lambda: f64,
+    },
+}
+
+/// What a pour or tap is doing, or how it ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// Still running.
+    Running,
+    /// v (and ȳ) stopped changing: the settle converged.
+    Converged,
+    /// The settle reached `max_trials` before converging.
+    Capped,
+    /// δ fell below `delta_min` before the settle converged.
+    Frozen,
+    /// The pour could not place every particle without overlap within its attempts.
+    PlacementFailed,
+}
+
+/// Which operation a settle belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Operation {
+    /// No operation has run yet.
+    None,
+    /// A pour.
+    Pour,
+    /// A tap.
+    Tap,
+}
+
+/// Progress of the current (or just finished) operation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// Work units this call used (trial moves and placement attempts).
+    pub used: u64,
+    /// The operation.
+    pub operation: Operation,
+    /// Particles placed so far (a pour's placement stage; N once settling).
+    pub placed: u32,
+    /// Trial moves of the settle so far.
+    pub trials: u64,
+    /// Samples of v taken so far in the settle (the first at trial 0).
+    pub samples: u32,
+    /// The latest sampled bulk solids fraction (0 before the first sample).
+    pub fraction: f64,
+    /// Current δ, in d.
+    pub delta: f64,
+    /// `Running` until the operation ends.
+    pub outcome: Outcome,
+}
+
+impl Progress {
+    /// Whether the operation has ended.
+    pub fn done(&self) -> bool {
+        self.outcome != Outcome::Running
+    }
+}
+
+/// Measures of the bed plus the engine's own figures.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measures {
+    /// Bed measures (heights and lengths in d).
+    pub bed: Bed,
+    /// Potential energy Σ m g y, in m g d.
+    pub potential_energy: f64,
+    /// Accepted over attempted trials in the current or last settle (0 before any).
+    pub acceptance: f64,
+    /// Current δ, in d.
+    pub delta: f64,
+    /// Trial moves since creation.
+    pub trials: u64,
+    /// Accepted trial moves since creation.
+    pub accepted: u64,
+    /// Taps begun since the last pour.
+    pub taps: u64,
+    /// Samples of v taken since creation.
+    pub samples: u64,
+    /// The last operation and how it ended (`Running` while it runs).
+    pub operation: Operation,
+    /// Outcome of the current or last operation.
+    pub outcome: Outcome,
+    /// Trials of the current or last settle.
+    pub settle_trials: u64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    Idle,
+    Placing { attempts: u64 },
+    Settling,
+}
+
+/// The settle in progress or the last one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Settle {
+    operation: Operation,
+    outcome: Outcome,
+    trials: u64,
+    accepted: u64,
+    window_accepted: u64,
+    samples: u32,
+    passes: u32,
+    fraction: f64,
+    height: f64,
+}
+
+impl Settle {
+    const NONE: Settle = Settle {
+        operation: Operation::None,
+        outcome: Outcome::Running,
+        trials: 0,
+        accepted: 0,
+        window_accepted: 0,
+        samples: 0,
+        passes: 0,
+        fraction: 0.0,
+        height: 0.0,
+    };
+}
+
+/// A hard-sphere Monte Carlo simulation over host-lent storage.
+#[derive(Debug)]
+pub struct Mc<'a> {
+    config: McConfig,
+    derived: Derived,
+    positions: &'a mut [[f64; 3]],
+    cells: SlotCells<'a>,
+    grid: NeighbourGrid<'a>,
+    columns: &'a mut [f64],
+    order: &'a mut [u32],
+    rng: Rng,
+    placed: u32,
+    delta: f64,
+    phase: Phase,
+    settle: Settle,
+    trials: u64,
+    accepted: u64,
+    taps: u64,
+    samples: u64,
+}
+
+impl<'a> Mc<'a> {
+    /// Storage a simulation of `config` needs.
+    ///
+    /// # Errors
+    /// The configuration's validation errors ([`Error::InvalidConfig`], [`Error::BoxTooSmall`]).
+    pub fn storage_size(config: &McConfig) -> Result<StorageSize, Error> {
+        Ok(config.derive()?.storage(config.particles as usize))
+    }
+
+    /// A simulation of `config` over `storage`, with no particles placed yet: pour or import
+    /// positions next.
+    ///
+    /// # Errors
+    /// The configuration's validation errors, or [`Error::StorageTooSmall`].
+    pub fn new(config: &McConfig, storage: Storage<'a>) -> Result<Self, Error> {
+        let derived = config.derive()?;
+        let n = config.particles as usize;
+        let mut carve = Carver::new(storage, derived.storage(n))?;
+        let slots = derived.cells.cells() * derived.cell_capacity;
+        let positions = carve.vectors(n);
+        let slot_positions = carve.vectors(slots);
+        let columns = carve.floats(derived.columns);
+        let cell_of = carve.words(n);
+        let slot_of = carve.words(n);
+        let counts = carve.words(derived.cells.cells());
+        let ids = carve.words(slots);
+        let grid_words = carve.words(NeighbourGrid::words(&derived.measure_grid, n));
+        let order = carve.words(n);
+        positions.fill([0.0; 3]);
+        Ok(Mc {
+            config: *config,
+            derived,
+            positions,
+            cells: SlotCells::new(
+                derived.cells,
+                derived.cell_capacity,
+                counts,
+                ids,
+                slot_positions,
+                cell_of,
+                slot_of,
+            ),
+            grid: NeighbourGrid::new(derived.measure_grid, grid_words),
+            columns,
+            order,
+            rng: Rng::new(config.seed, config.stream),
+            placed: 0,
+            delta: config.delta_pour,
+            phase: Phase::Idle,
+            settle: Settle::NONE,
+            trials: 0,
+            accepted: 0,
+            taps: 0,
+            samples: 0,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &McConfig {
+        &self.config
+    }
+
+    /// The box.
+    pub fn world(&self) -> &World {
+        &self.derived.world
+    }
+
+    /// Trials between adaptations, after scaling with N.
+    pub fn adapt_every(&self) -> u64 {
+        self.derived.adapt_every
+    }
+
+    /// Trials between samples of v, after scaling with N.
+    pub fn sample_every(&self) -> u64 {
+        self.derived.sample_every
+    }
+
+    /// Height the cell grid covers, in d.
+    pub fn grid_height(&self) -> f64 {
+        self.derived.grid_height
+    }
+
+    /// Centers of the placed particles (N of them once poured or imported), in d.
+    pub fn positions(&self) -> &[[f64; 3]] {
+        &self.positions[..self.placed as usize]
+    }
+
+    /// Current maximum displacement δ, in d.
+    pub fn delta(&self) -> f64 {
+        self.delta
+    }
+
+    /// Whether an operation is in progress.
+    pub fn busy(&self) -> bool {
+        self.phase != Phase::Idle
+    }
+
+    /// Starts a pour: N centers placed uniformly at random without overlap in
+    /// `[0, Lx) × [R, H0] × [0, Lz)` (H0 gives the configured packing fraction), then a settle at
+    /// δ = `delta_pour`. Any previous bed is discarded and the tap count reset.
+    ///
+    /// # Errors
+    /// [`Error::Busy`] while another operation runs.
+    pub fn begin_pour(&mut self) -> Result<Progress, Error> {
+        self.ensure_idle()?;
+        self.placed = 0;
+        self.cells.clear();
+        self.taps = 0;
+        self.delta = self.config.delta_pour;
+        self.settle = Settle {
+            operation: Operation::Pour,
+            ..Settle::NONE
+        };
+        self.phase = Phase::Placing { attempts: 0 };
+        Ok(self.progress(0))
+    }
+
+    /// Starts a tap, then a settle at δ = `delta_tap`.
+    ///
+    /// # Errors
+    /// [`Error::Busy`] while another operation runs, [`Error::Empty`] before a pour or import,
+    /// [`Error::InvalidArgument`] for γ ≤ 0, λ ≤ 1 or a non-finite value, [`Error::GridTooLow`] if
+    /// the tapped bed would reach the top layer of the cell grid.
+    pub fn begin_tap(&mut self, tap: Tap) -> Result<Progress, Error> {
+        self.ensure_idle()?;
+        self.ensure_placed()?;
+        let top = self.positions.iter().map(|p| p[1]).fold(0.0, f64::max);
+        let new_top = match tap {
+            Tap::Lift { gamma } if gamma.is_finite() && gamma > 0.0 => top + gamma,
+            Tap::Dilate { lambda } if lambda.is_finite() && lambda > 1.0 => top * lambda,
+            _ => return Err(Error::InvalidArgument),
+        };
+        // Below the top layer every cell holds at most its hard-sphere bound: no move can overflow.
+        if new_top.partial_cmp(&(self.derived.grid_height - self.derived.cells.sy))
+            != Some(core::cmp::Ordering::Less)
+        {
+            return Err(Error::GridTooLow);
+        }
+        match tap {
+            Tap::Lift { gamma } => {
+                for i in 0..self.positions.len() {
+                    let mut p = self.positions[i];
+                    p[1] += gamma;
+                    self.place(i, p);
+                }
+            }
+            Tap::Dilate { lambda } => self.dilate(lambda),
+        }
+        self.taps += 1;
+        self.delta = self.config.delta_tap;
+        self.start_settle(Operation::Tap);
+        Ok(self.progress(0))
+    }
+
+    /// Stops the operation in progress; the bed stays as it is. Does nothing when idle.
+    pub fn cancel(&mut self) {
+        if self.phase != Phase::Idle {
+            self.phase = Phase::Idle;
+            if self.settle.outcome == Outcome::Running {
+                self.settle.outcome = Outcome::Capped;
+            }
+        }
+    }
+
+    /// Runs the operation in progress for at most `budget` work units (trial moves; placement
+    /// attempts during a pour's placement). Samples and adaptation happen at fixed trial counts,
+    /// so any slicing of the same run gives the same bits.
+    ///
+    /// # Errors
+    /// [`Error::Idle`] when no operation is in progress. [`Error::Capacity`] if an accepted move
+    /// would overflow a cell of the open top layer (only possible far above the configured grid
+    /// height); the simulation is then left just before that trial, with the operation still open.
+    pub fn advance(&mut self, budget: u64) -> Result<Progress, Error> {
+        if self.phase == Phase::Idle {
+            return Err(Error::Idle);
+        }
+        let mut used = 0u64;
+        while used < budget && self.phase != Phase::Idle {
+            match self.phase {
+                Phase::Placing { attempts } => {
+                    used += self.place_some(attempts, budget - used);
+                }
+                Phase::Settling => {
+                    let run = (budget - used).min(self.until_event());
+                    let done = self.run_trials(run);
+                    used += done;
+                    if done < run {
+                        return Err(Error::Capacity);
+                    }
+                    self.events();
+                }
+                Phase::Idle => {}
+            }
+        }
+        Ok(self.progress(used))
+    }
+
+    /// Pours and settles, blocking until done.
+    ///
+    /// # Errors
+    /// As [`Mc::begin_pour`] and [`Mc::advance`].
+    pub fn pour(&mut self) -> Result<Progress, Error> {
+        self.begin_pour()?;
+        self.finish()
+    }
+
+    /// Taps and settles, blocking until done.
+    ///
+    /// # Errors
+    /// As [`Mc::begin_tap`] and [`Mc::advance`].
+    pub fn tap(&mut self, tap: Tap) -> Result<Progress, Error> {
+        self.begin_tap(tap)?;
+        self.finish()
+    }
+
+    fn finish(&mut self) -> Result<Progress, Error> {
+        let mut used = 0;
+        loop {
+            let p = self.advance(u64::MAX)?;
+            used += p.used;
+            if p.done() {
+                return Ok(Progress { used, ..p });
+            }
+        }
+    }
+
+    /// Measures the bed.
+    ///
+    /// # Errors
+    /// [`Error::Empty`] before a pour or import has placed the particles.
+    pub fn measure(&mut self) -> Result<Measures, Error> {
+        self.ensure_placed()?;
+        let bed = self.bed()?;
+        let s = &self.settle;
+        Ok(Measures {
+            bed,
+            potential_energy: self.config.gravity
+                * self.positions.iter().map(|p| p[1]).sum::<f64>(),
+            acceptance: if s.trials > 0 {
+                s.accepted as f64 / s.trials as f64
+            } else {
+                0.0
+            },
+            delta: self.delta,
+            trials: self.trials,
+            accepted: self.accepted,
+            taps: self.taps,
+            samples: self.samples,
+            operation: s.operation,
+            outcome: s.outcome,
+            settle_trials: s.trials,
+        })
+    }
+
+    /// Density profile n̄(y/d) at bin width `bin` (in d) into `out`; returns the bins written.
+    ///
+    /// # Errors
+    /// As [`measure::profile`], and [`Error::Empty`] before the bed is placed.
+    pub fn profile(&self, bin: f64, out: &mut [f64]) -> Result<usize, Error> {
+        self.ensure_placed()?;
+        measure::profile(&self.derived.world, self.positions(), bin, out)
+    }
+
+    /// Bins the profile at width `bin` needs.
+    ///
+    /// # Errors
+    /// As [`measure::profile_len`], and [`Error::Empty`] before the bed is placed.
+    pub fn profile_len(&self, bin: f64) -> Result<usize, Error> {
+        self.ensure_placed()?;
+        measure::profile_len(&self.derived.world, self.positions(), bin)
+    }
+
+    /// Replaces the bed with `positions` (N centers, in d).
+    ///
+    /// # Errors
+    /// [`Error::Busy`] during an operation, [`Error::WrongLength`] unless exactly N positions,
+    /// [`Error::NotFinite`], [`Error::OutsideBox`] (x or z outside [0, L) or y < R),
+    /// [`Error::Overlap`] if two spheres overlap, [`Error::Capacity`] if a cell of the open top
+    /// layer would overflow. Nothing changes on error.
+    pub fn set_positions(&mut self, positions: &[[f64; 3]]) -> Result<(), Error> {
+        self.ensure_idle()?;
+        if positions.len() != self.positions.len() {
+            return Err(Error::WrongLength);
+        }
+        if positions.iter().flatten().any(|c| !c.is_finite()) {
+            return Err(Error::NotFinite);
+        }
+        if !positions.iter().all(|p| self.derived.world.contains(p)) {
+            return Err(Error::OutsideBox);
+        }
+        self.grid.build(positions)?;
+        for i in 0..positions.len() {
+            let mut overlap = false;
+            self.grid
+                .for_each_within(positions, i, 1.0, |_, r2| overlap |= r2 < 1.0);
+            if overlap {
+                return Err(Error::Overlap);
+            }
+        }
+        self.cells.clear();
+        for (i, p) in positions.iter().enumerate() {
+            if self.cells.insert(i, *p).is_err() {
+                // Put the old bed back: it fitted before, so it fits again.
+                self.rebuild_cells();
+                return Err(Error::Capacity);
+            }
+        }
+        self.positions.copy_from_slice(positions);
+        self.placed = self.positions.len() as u32;
+        Ok(())
+    }
+
+    // ---- operations -----------------------------------------------------------------------
+
+    fn ensure_idle(&self) -> Result<(), Error> {
+        if self.phase == Phase::Idle {
+            Ok(())
+        } else {
+            Err(Error::Busy)
+        }
+    }
+
+    fn ensure_placed(&self) -> Result<(), Error> {
+        if self.placed as usize == self.positions.len() {
+            Ok(())
+        } else {
+            Err(Error::Empty)
+        }
+    }
+
+    fn rebuild_cells(&mut self) {
+        self.cells.clear();
+        for i in 0..self.placed as usize {
+            // The positions were accepted into these cells before; they fit again.
+            let _ = self.cells.insert(i, self.positions[i]);
+        }
+    }
+
+    /// Moves particle `i` to `p` in both copies; the caller has checked the cell has room.
+    #[inline]
+    fn place(&mut self, i: usize, p: [f64; 3]) {
+        self.positions[i] = p;
+        self.cells.relocate(i, p);
+    }
+
+    /// Random sequential placement: up to `budget` attempts. Returns attempts used.
+    fn place_some(&mut self, attempts: u64, budget: u64) -> u64 {
+        let w = self.derived.world;
+        let (r, h0) = (w.radius(), self.derived.pour_height);
+        let n = self.positions.len() as u32;
+        let limit = u64::from(self.config.pour_attempts) * u64::from(n);
+        let mut used = 0;
+        while used < budget && self.placed < n {
+            if attempts + used >= limit {
+                self.phase = Phase::Idle;
+                self.settle.outcome = Outcome::PlacementFailed;
+                return used;
+            }
+            used += 1;
+            let p = [
+                self.rng.uniform() * w.lx,
+                r + self.rng.uniform() * (h0 - r),
+                self.rng.uniform() * w.lz,
+            ];
+            let p = [World::wrap(p[0], w.lx), p[1], World::wrap(p[2], w.lz)];
+            let i = self.placed as usize;
+            if !self.cells.overlaps(i, &p) && self.cells.insert(i, p).is_ok() {
+                self.positions[i] = p;
+                self.placed += 1;
+            }
+        }
+        if self.placed == n {
+            self.start_settle(Operation::Pour);
+        } else {
+            self.phase = Phase::Placing {
+                attempts: attempts + used,
+            };
+        }
+        used
+    }
+
+    /// λ-dilation from the floor, then one lateral perturbation of every particle in random order.
+    fn dilate(&mut self, lambda: f64) {
+        // Scaling heights by λ > 1 only separates spheres: no overlap can appear.
+        for i in 0..self.positions.len() {
+            let mut p = self.positions[i];
+            p[1] *= lambda;
+            self.place(i, p);
+        }
+        let n = self.positions.len();
+        for (k, o) in self.order.iter_mut().enumerate() {
+            *o = k as u32;
+        }
+        for k in (1..n).rev() {
+            let j = self.rng.below(k as u32 + 1) as usize;
+            self.order.swap(k, j);
+        }
+        let w = self.derived.world;
+        for k in 0..n {
+            let i = self.order[k] as usize;
+            let p = self.positions[i];
+            let a = match self.config.lateral_amplitude {
+                LateralAmplitude::Uniform => lambda - 1.0,
+                LateralAmplitude::HeightProportional => (lambda - 1.0) * p[1],
+            };
+            let q = [
+                World::wrap(p[0] + self.rng.symmetric(a), w.lx),
+                p[1],
+                World::wrap(p[2] + self.rng.symmetric(a), w.lz),
+            ];
+            if !self.cells.overlaps(i, &q) && self.cells.has_room(i, &q) {
+                self.place(i, q);
+            }
+        }
+    }
+
+    fn start_settle(&mut self, operation: Operation) {
+        self.phase = Phase::Settling;
+        self.settle = Settle {
+            operation,
+            ..Settle::NONE
+        };
+        self.events();
+    }
+
+    /// Trials until the next event (adaptation, sample, cap) of the settle.
+    fn until_event(&self) -> u64 {
+        let t = self.settle.trials;
+        let to_next = |every: u64| every - t % every;
+        let mut n = to_next(self.derived.sample_every);
+        if self.config.adapt {
+            n = n.min(to_next(self.derived.adapt_every));
+        }
+        n.min(self.config.max_trials.saturating_sub(t))
+    }
+
+    /// Handles the events due at the current trial count: sample, adaptation, cap, in that order.
+    fn events(&mut self) {
+        let t = self.settle.trials;
+        if t.is_multiple_of(self.derived.sample_every) && self.sample() {
+            return self.end_settle(Outcome::Converged);
+        }
+        if self.config.adapt && t > 0 && t.is_multiple_of(self.derived.adapt_every) {
+            let s = &mut self.settle;
+            if 2 * s.window_accepted < self.derived.adapt_every {
+                self.delta *= self.config.adapt_factor;
+            }
+            s.window_accepted = 0;
+            if self.delta < self.config.delta_min {
+                return self.end_settle(Outcome::Frozen);
+            }
+        }
+        if t >= self.config.max_trials {
+            self.end_settle(Outcome::Capped);
+        }
+    }
+
+    fn end_settle(&mut self, outcome: Outcome) {
+        self.settle.outcome = outcome;
+        self.phase = Phase::Idle;
+    }
+
+    /// Samples v and ȳ; returns whether the settle has converged.
+    fn sample(&mut self) -> bool {
+        let w = self.derived.world;
+        let hs = measure::surface_height(&w, self.positions, self.columns);
+        let margin = self.config.measure.slab_margin;
+        let v = measure::slab_fraction(&w, self.positions, margin, hs - margin);
+        let y = measure::mean_height(self.positions);
+        let s = &mut self.settle;
+        if s.samples > 0 {
+            let still = (v - s.fraction).abs() < self.config.fraction_tolerance
+                && (self.config.rule == SettleRule::FractionOnly
+                    || (y - s.height).abs() < self.config.height_tolerance);
+            s.passes = if still { s.passes + 1 } else { 0 };
+        }
+        s.samples += 1;
+        s.fraction = v;
+        s.height = y;
+        self.samples += 1;
+        s.passes >= self.config.passes
+    }
+
+    /// Runs up to `n` trial moves; returns how many ran (fewer only if a cell would overflow).
+    fn run_trials(&mut self, n: u64) -> u64 {
+        for k in 0..n {
+            let before = self.rng.clone();
+            match self.trial() {
+                Ok(accepted) => {
+                    let a = u64::from(accepted);
+                    self.settle.accepted += a;
+                    self.settle.window_accepted += a;
+                    self.accepted += a;
+                }
+                Err(_) => {
+                    self.rng = before;
+                    self.settle.trials += k;
+                    self.trials += k;
+                    return k;
+                }
+            }
+        }
+        self.settle.trials += n;
+        self.trials += n;
+        n
+    }
+
+    /// One Metropolis trial move (PHYSICS.md §1). Returns whether it was accepted.
+    #[inline]
+    fn trial(&mut self) -> Result<bool, Error> {
+        let i = self.rng.below(self.positions.len() as u32) as usize;
+        let p = self.positions[i];
+        let d = self.delta;
+        let step = [
+            self.rng.symmetric(d),
+            self.rng.symmetric(d),
+            self.rng.symmetric(d),
+        ];
+        let y = p[1] + step[1];
+        if y < 0.5 {
+            return Ok(false);
+        }
+        // The cheap Metropolis test first: at β* = ∞ half of all trials end here.
+        let energy = self.config.gravity * step[1];
+        if energy > 0.0
+            && (self.config.beta == f64::INFINITY
+                || self.rng.uniform() >= libm::exp(-self.config.beta * energy))
+        {
+            return Ok(false);
+        }
+        let w = &self.derived.world;
+        let q = [
+            World::wrap(p[0] + step[0], w.lx),
+            y,
+            World::wrap(p[2] + step[2], w.lz),
+        ];
+        if self.cells.overlaps(i, &q) {
+            return Ok(false);
+        }
+        if !self.cells.has_room(i, &q) {
+            return Err(Error::Capacity);
+        }
+        self.place(i, q);
+        Ok(true)
+    }
+
+    fn bed(&mut self) -> Result<Bed, Error> {
+        measure::bed(
+            &self.derived.world,
+            &self.config.measure,
+            &self.positions[..self.placed as usize],
+            &mut self.grid,
+            self.columns,
+        )
+    }
+
+    fn progress(&self, used: u64) -> Progress {
+        let s = &self.settle;
+        Progress {
+            used,
+            operation: s.operation,
+            placed: self.placed,
+            trials: s.trials,
+            samples: s.samples,
+            fraction: s.fraction,
+            delta: self.delta,
+            outcome: s.outcome,
+        }
+    }
+}
