@@ -11,3 +11,19 @@ pub fn new_mc(config: &McConfig) -> Result<Mc<'static>, Error> {
     let words = Box::leak(vec![0u32; size.words].into_boxed_slice());
     Mc::new(config, Storage { floats, words })
 }
+
+/// The exact bits of a set of positions, for bit-for-bit comparisons.
+pub fn bits(positions: &[[f64; 3]]) -> Vec<u64> {
+    positions.iter().flatten().map(|c| c.to_bits()).collect()
+}
+
+/// A small bed for fast tests: `n` spheres in an `l × l` box, everything else default.
+pub fn small_config(n: u32, l: f64, seed: u64) -> McConfig {
+    McConfig {
+        particles: n,
+        box_x: l,
+        box_z: l,
+        seed,
+        ..McConfig::default()
+    }
+}

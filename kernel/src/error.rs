@@ -56,6 +56,7 @@ pub enum ConfigField {
     MaxTrials,
     PourFraction,
     PourAttempts,
+    Ceiling,
     GridHeight,
     CellCapacity,
     SlabMargin,

@@ -78,6 +78,9 @@ pub struct McConfig {
     pub pour_attempts: u32,
     /// Lateral perturbation amplitude of λ-taps. Default [`LateralAmplitude::Uniform`].
     pub lateral_amplitude: LateralAmplitude,
+    /// Optional hard ceiling at this height, in d (centers stay at or below `ceiling − R`). Default
+    /// +∞: an open top. A closed box is what an equilibrium with gravity off needs.
+    pub ceiling: f64,
     /// Height covered by the cell grid, in d; 0 = automatic (the pour's placement height plus 2 d).
     /// Particles above it still work (the top layer is open) but a tap that would lift the bed
     /// there is refused.
@@ -118,6 +121,7 @@ impl Default for McConfig {
             pour_fraction: 0.25,
             pour_attempts: 1000,
             lateral_amplitude: LateralAmplitude::Uniform,
+            ceiling: f64::INFINITY,
             grid_height: 0.0,
             cell_capacity: 0,
             measure: MeasureConfig::default(),
@@ -139,6 +143,8 @@ pub(crate) struct Derived {
     pub sample_every: u64,
     /// Top of the random placement of a pour.
     pub pour_height: f64,
+    /// Highest allowed center height, `ceiling − R` (+∞ for an open top).
+    pub top: f64,
     pub grid_height: f64,
 }
 
@@ -226,6 +232,8 @@ impl McConfig {
             pour_height + 2.0
         };
         check(grid_height >= pour_height, F::GridHeight)?;
+        let top = self.ceiling - 0.5;
+        check(!top.is_nan() && top >= pour_height, F::Ceiling)?;
         let cells = GridDims::new(&world, 1.0, grid_height)?;
         let reach = 1.0 + self.measure.contact_tolerance;
         let measure_grid = GridDims::new(&world, reach, grid_height)?;
@@ -253,6 +261,7 @@ impl McConfig {
             adapt_every: self.scaled(self.adapt_interval),
             sample_every: self.scaled(self.sample_interval),
             pour_height,
+            top,
             grid_height,
         })
     }

@@ -58,6 +58,8 @@ pub enum Operation {
     Pour,
     /// A tap.
     Tap,
+    /// A settle of the bed as it is (after an import), started by [`Mc::begin_settle`].
+    Settle,
 }
 
 /// Progress of the current (or just finished) operation.
@@ -292,8 +294,9 @@ impl<'a> Mc<'a> {
     ///
     /// # Errors
     /// [`Error::Busy`] while another operation runs, [`Error::Empty`] before a pour or import,
-    /// [`Error::InvalidArgument`] for γ ≤ 0, λ ≤ 1 or a non-finite value, [`Error::GridTooLow`] if
-    /// the tapped bed would reach the top layer of the cell grid.
+    /// [`Error::InvalidArgument`] for γ ≤ 0, λ ≤ 1 or a non-finite value, [`Error::OutsideBox`] if
+    /// the tapped bed would pass the ceiling, [`Error::GridTooLow`] if it would reach the top layer
+    /// of the cell grid.
     pub fn begin_tap(&mut self, tap: Tap) -> Result<Progress, Error> {
         self.ensure_idle()?;
         self.ensure_placed()?;
@@ -304,6 +307,9 @@ impl<'a> Mc<'a> {
             _ => return Err(Error::InvalidArgument),
         };
         // Below the top layer every cell holds at most its hard-sphere bound: no move can overflow.
+        if new_top > self.derived.top {
+            return Err(Error::OutsideBox);
+        }
         if new_top.partial_cmp(&(self.derived.grid_height - self.derived.cells.sy))
             != Some(core::cmp::Ordering::Less)
         {
@@ -323,6 +329,28 @@ impl<'a> Mc<'a> {
         self.delta = self.config.delta_tap;
         self.start_settle(Operation::Tap);
         Ok(self.progress(0))
+    }
+
+    /// Starts a settle of the bed as it is, at δ = `delta_pour`: what an imported loose bed needs
+    /// before it is tapped (a tap's smaller δ would freeze it mid-air).
+    ///
+    /// # Errors
+    /// [`Error::Busy`] while another operation runs, [`Error::Empty`] before a pour or import.
+    pub fn begin_settle(&mut self) -> Result<Progress, Error> {
+        self.ensure_idle()?;
+        self.ensure_placed()?;
+        self.delta = self.config.delta_pour;
+        self.start_settle(Operation::Settle);
+        Ok(self.progress(0))
+    }
+
+    /// Settles the bed as it is, blocking until done.
+    ///
+    /// # Errors
+    /// As [`Mc::begin_settle`] and [`Mc::advance`].
+    pub fn settle(&mut self) -> Result<Progress, Error> {
+        self.begin_settle()?;
+        self.finish()
     }
 
     /// Stops the operation in progress; the bed stays as it is. Does nothing when idle.
@@ -458,7 +486,11 @@ impl<'a> Mc<'a> {
         if positions.iter().flatten().any(|c| !c.is_finite()) {
             return Err(Error::NotFinite);
         }
-        if !positions.iter().all(|p| self.derived.world.contains(p)) {
+        let top = self.derived.top;
+        if !positions
+            .iter()
+            .all(|p| self.derived.world.contains(p) && p[1] <= top)
+        {
             return Err(Error::OutsideBox);
         }
         self.grid.build(positions)?;
@@ -690,7 +722,7 @@ impl<'a> Mc<'a> {
             self.rng.symmetric(d),
         ];
         let y = p[1] + step[1];
-        if y < 0.5 {
+        if y < 0.5 || y > self.derived.top {
             return Ok(false);
         }
         // The cheap Metropolis test first: at β* = ∞ half of all trials end here.

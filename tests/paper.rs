@@ -1,0 +1,148 @@
+//! The paper's Monte Carlo numbers, reproduced at full size. Long: run them with
+//! `cargo test --release --test paper -- --ignored --nocapture` (≈ 10 minutes on 2 cores).
+//! They print our values beside the paper's; the assertions only check the runs completed and
+//! the bed densified, never that we hit the paper's figures (see PHYSICS.md §1).
+//!
+//! `TAPSIM_PAPER_REALIZATIONS` sets the ensemble size M (default 2; realizations run on all cores).
+
+use std::thread;
+use tapsim_kernel::mc::{McConfig, Outcome, SettleRule, Tap};
+use tapsim_suite::new_mc;
+
+fn realizations() -> u64 {
+    std::env::var("TAPSIM_PAPER_REALIZATIONS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(2)
+}
+
+/// v(n) for n = 0..=taps of each realization (stream k of seed 1), run in parallel.
+fn ensemble(cfg: McConfig, tap: fn(f64) -> Tap, taps: usize) -> Vec<Vec<f64>> {
+    let handles: Vec<_> = (0..realizations())
+        .map(|k| {
+            thread::spawn(move || {
+                let mut mc = new_mc(&McConfig { stream: k, ..cfg }).unwrap();
+                assert_eq!(mc.pour().unwrap().outcome, Outcome::Converged);
+                let m = mc.measure().unwrap();
+                let mut v = vec![m.bed.bulk_fraction];
+                let ybar = m.bed.mean_height;
+                for _ in 0..taps {
+                    mc.tap(tap(ybar)).unwrap();
+                    v.push(mc.measure().unwrap().bed.bulk_fraction);
+                }
+                v
+            })
+        })
+        .collect();
+    handles.into_iter().map(|h| h.join().unwrap()).collect()
+}
+
+/// Ensemble mean and the paper's 1/M standard deviation at tap n.
+fn stats(runs: &[Vec<f64>], n: usize) -> (f64, f64) {
+    let m = runs.len() as f64;
+    let mean = runs.iter().map(|r| r[n]).sum::<f64>() / m;
+    (
+        mean,
+        (runs.iter().map(|r| (r[n] - mean).powi(2)).sum::<f64>() / m).sqrt(),
+    )
+}
+
+#[test]
+#[ignore = "long: cargo test --release --test paper -- --ignored --nocapture"]
+fn gamma_quarter_taps_against_the_paper() {
+    let runs = ensemble(McConfig::default(), |_| Tap::Lift { gamma: 0.25 }, 250);
+    println!("γ = 0.25, N = 3456, 12 d × 12 d, M = {}", runs.len());
+    println!("{:>5} {:>8} {:>8} {:>8}", "tap", "<v>", "sigma", "paper");
+    for (n, paper) in [(0, "0.567"), (50, "0.578"), (250, "0.597")] {
+        let (v, s) = stats(&runs, n);
+        println!("{n:>5} {v:>8.4} {s:>8.4} {paper:>8}");
+    }
+    assert!(
+        stats(&runs, 250).0 > stats(&runs, 0).0,
+        "the bed did not densify"
+    );
+}
+
+#[test]
+#[ignore = "long: cargo test --release --test paper -- --ignored --nocapture"]
+fn gamma_against_lambda_at_equal_energy() {
+    // Equal injected energy: λ − 1 = γ d / ȳ. The paper pairs γ = 0.25 with λ = 1.025 (ȳ ≈ 10 d);
+    // run both the paper's λ and the one our poured bed's ȳ implies.
+    let taps = 50;
+    let gamma = ensemble(McConfig::default(), |_| Tap::Lift { gamma: 0.25 }, taps);
+    let paper_lambda = ensemble(McConfig::default(), |_| Tap::Dilate { lambda: 1.025 }, taps);
+    let own_lambda = ensemble(
+        McConfig::default(),
+        |ybar| Tap::Dilate {
+            lambda: 1.0 + 0.25 / ybar,
+        },
+        taps,
+    );
+    println!(
+        "after {taps} taps, M = {}: paper (Fig. 3): γ-taps densify much more than λ-taps",
+        gamma.len()
+    );
+    for (label, runs) in [
+        ("γ = 0.25", &gamma),
+        ("λ = 1.025", &paper_lambda),
+        ("λ = 1 + γ/ȳ", &own_lambda),
+    ] {
+        let (v0, _) = stats(runs, 0);
+        let (v, s) = stats(runs, taps);
+        println!("{label:>12}: v0 {v0:.4} -> {v:.4} ± {s:.4}");
+    }
+}
+
+#[test]
+#[ignore = "long: cargo test --release --test paper -- --ignored --nocapture"]
+fn sensitivity_to_the_chosen_defaults() {
+    // v after 50 γ = 0.25 taps when one chosen default of PHYSICS.md §1 changes.
+    let base = McConfig::default();
+    let variants = [
+        ("defaults", base),
+        (
+            "delta_tap 0.05",
+            McConfig {
+                delta_tap: 0.05,
+                ..base
+            },
+        ),
+        (
+            "delta_tap 0.2",
+            McConfig {
+                delta_tap: 0.2,
+                ..base
+            },
+        ),
+        (
+            "rule v only",
+            McConfig {
+                rule: SettleRule::FractionOnly,
+                ..base
+            },
+        ),
+        (
+            "pour_fraction 0.15",
+            McConfig {
+                pour_fraction: 0.15,
+                ..base
+            },
+        ),
+        (
+            "epsilon slab 3 d",
+            McConfig {
+                measure: tapsim_kernel::measure::MeasureConfig {
+                    slab_margin: 3.0,
+                    ..base.measure
+                },
+                ..base
+            },
+        ),
+    ];
+    for (label, cfg) in variants {
+        let runs = ensemble(cfg, |_| Tap::Lift { gamma: 0.25 }, 50);
+        let (v0, _) = stats(&runs, 0);
+        let (v, s) = stats(&runs, 50);
+        println!("{label:>20}: v0 {v0:.4}, v(50) {v:.4} ± {s:.4}");
+    }
+}
