@@ -477,3 +477,43 @@ fn poured_beds_match_the_paper() {
         assert!((20.0..=24.0).contains(&h), "seed {seed}: bed height {h} d");
     }
 }
+
+#[test]
+fn cancel_ends_the_operation_and_keeps_the_bed() {
+    let mut mc = new_mc(&small_config(200, 6.0, 3)).unwrap();
+    mc.pour().unwrap();
+    mc.begin_tap(Tap::Lift { gamma: 0.25 }).unwrap();
+    mc.advance(1000).unwrap();
+    let before = bits(mc.positions());
+    mc.cancel();
+    assert!(!mc.busy());
+    assert_eq!(mc.measure().unwrap().outcome, Outcome::Cancelled);
+    assert!(bits(mc.positions()) == before);
+    assert_eq!(mc.advance(1).unwrap_err(), Error::Idle);
+    assert_eq!(
+        mc.tap(Tap::Lift { gamma: 0.25 }).unwrap().outcome,
+        Outcome::Converged
+    );
+}
+
+#[test]
+fn a_lambda_tap_dilates_from_the_floor_and_shakes_sideways_within_its_amplitude() {
+    let mut mc = new_mc(&small_config(300, 6.0, 4)).unwrap();
+    mc.pour().unwrap();
+    let before = mc.positions().to_vec();
+    let lambda = 1.05;
+    mc.begin_tap(Tap::Dilate { lambda }).unwrap();
+    let (a, l) = (lambda - 1.0, 6.0);
+    let mut moved = 0;
+    for (p, q) in before.iter().zip(mc.positions()) {
+        assert_eq!(q[1], p[1] * lambda, "heights scale from the floor");
+        for axis in [0, 2] {
+            let d = tapsim_kernel::World::min_image(q[axis] - p[axis], l);
+            assert!(d.abs() <= a, "lateral step {d} beyond A = {a}");
+        }
+        moved += usize::from(q[0] != p[0]);
+    }
+    // Dilation opens vertical gaps only; spheres side by side stay in contact, so in a dense bed
+    // most lateral trials collide (≈ 15 % succeed here). Some must.
+    assert!(moved > 10, "only {moved} of 300 spheres moved sideways");
+}

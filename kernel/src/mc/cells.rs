@@ -86,6 +86,7 @@ impl<'a> SlotCells<'a> {
         self.slot_of[moved as usize] = hole as u32;
         self.count[old] -= 1;
         let s = self.count[c] as usize;
+        debug_assert!(s < self.capacity, "relocate into a full cell");
         let k = c * self.capacity + s;
         self.ids[k] = i as u32;
         self.pos[k] = p;

@@ -47,6 +47,8 @@ pub enum Outcome {
     Frozen,
     /// The pour could not place every particle without overlap within its attempts.
     PlacementFailed,
+    /// The host stopped the operation with [`Mc::cancel`].
+    Cancelled,
 }
 
 /// Which operation a settle belongs to.
@@ -315,15 +317,17 @@ impl<'a> Mc<'a> {
         {
             return Err(Error::GridTooLow);
         }
-        match tap {
-            Tap::Lift { gamma } => {
-                for i in 0..self.positions.len() {
-                    let mut p = self.positions[i];
-                    p[1] += gamma;
-                    self.place(i, p);
-                }
-            }
-            Tap::Dilate { lambda } => self.dilate(lambda),
+        // Move every sphere first, then rebuild the cells: moving them one at a time would pass
+        // through states where a raised sphere overlaps one above it that has not moved yet.
+        for p in self.positions.iter_mut() {
+            p[1] = match tap {
+                Tap::Lift { gamma } => p[1] + gamma,
+                Tap::Dilate { lambda } => p[1] * lambda,
+            };
+        }
+        self.rebuild_cells();
+        if let Tap::Dilate { lambda } = tap {
+            self.perturb_laterally(lambda);
         }
         self.taps += 1;
         self.delta = self.config.delta_tap;
@@ -358,7 +362,7 @@ impl<'a> Mc<'a> {
         if self.phase != Phase::Idle {
             self.phase = Phase::Idle;
             if self.settle.outcome == Outcome::Running {
-                self.settle.outcome = Outcome::Capped;
+                self.settle.outcome = Outcome::Cancelled;
             }
         }
     }
@@ -533,10 +537,11 @@ impl<'a> Mc<'a> {
         }
     }
 
+    /// Rebuilds the cells from the positions. Callers guarantee the positions fit: they fitted
+    /// before (an undo), or they lie below the grid's top layer, where no cell can overflow.
     fn rebuild_cells(&mut self) {
         self.cells.clear();
         for i in 0..self.placed as usize {
-            // The positions were accepted into these cells before; they fit again.
             let _ = self.cells.insert(i, self.positions[i]);
         }
     }
@@ -584,14 +589,9 @@ impl<'a> Mc<'a> {
         used
     }
 
-    /// λ-dilation from the floor, then one lateral perturbation of every particle in random order.
-    fn dilate(&mut self, lambda: f64) {
-        // Scaling heights by λ > 1 only separates spheres: no overlap can appear.
-        for i in 0..self.positions.len() {
-            let mut p = self.positions[i];
-            p[1] *= lambda;
-            self.place(i, p);
-        }
+    /// The lateral perturbation of a λ-tap: one trial of `x, z += U(−A, A)` for every particle,
+    /// in random order, each kept if it overlaps nothing.
+    fn perturb_laterally(&mut self, lambda: f64) {
         let n = self.positions.len();
         for (k, o) in self.order.iter_mut().enumerate() {
             *o = k as u32;
