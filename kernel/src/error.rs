@@ -33,6 +33,16 @@ pub enum Error {
     Empty,
     /// After a tap the bed would reach the top of the cell grid: raise `grid_height`.
     GridTooLow,
+    /// A snapshot is shorter than its header says (or than a header).
+    SnapshotTruncated,
+    /// A snapshot is not one, or is damaged: wrong magic, length or checksum, or a value out of
+    /// its range (a position outside the box, an overlap, an unknown phase).
+    SnapshotCorrupt,
+    /// A snapshot was written in a format version this kernel does not read.
+    SnapshotVersion,
+    /// A snapshot belongs to another engine or to an incompatible configuration (particle count,
+    /// box, or any field that changes the dynamics).
+    SnapshotIncompatible,
 }
 
 /// The configuration field an [`Error::InvalidConfig`] names.
@@ -80,6 +90,12 @@ impl fmt::Display for Error {
             Error::Idle => f.write_str("no operation in progress"),
             Error::Empty => f.write_str("no particles placed yet"),
             Error::GridTooLow => f.write_str("bed would reach the top of the cell grid"),
+            Error::SnapshotTruncated => f.write_str("snapshot truncated"),
+            Error::SnapshotCorrupt => f.write_str("snapshot corrupt"),
+            Error::SnapshotVersion => f.write_str("snapshot format version not supported"),
+            Error::SnapshotIncompatible => {
+                f.write_str("snapshot of another engine or an incompatible configuration")
+            }
         }
     }
 }

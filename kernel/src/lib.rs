@@ -11,6 +11,7 @@
 //! - [`measure`]: bed height, bulk and global solids fraction, coordination, density profile —
 //!   one code for every engine.
 //! - [`mc`]: the hard-sphere Metropolis engine: pour, γ-lift and λ-dilation taps, settling.
+//! - [`snapshot`]: the versioned snapshot format and the state-hash function every engine uses.
 //!
 //! The kernel never allocates. A simulation lives over storage the host lends ([`Storage`]), whose
 //! size is a pure function of the configuration. Long operations are state machines advanced by a
@@ -25,6 +26,7 @@ pub mod grid;
 pub mod mc;
 pub mod measure;
 pub mod rng;
+pub mod snapshot;
 pub mod storage;
 pub mod world;
 

@@ -8,6 +8,7 @@
 
 mod cells;
 mod config;
+mod replay;
 
 pub use config::{LateralAmplitude, McConfig, SettleRule, PAPER_PARTICLES};
 
