@@ -446,3 +446,150 @@ fn decode_outcome(code: u32) -> Result<Outcome, Error> {
         _ => Err(Error::SnapshotCorrupt),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+
+    use super::*;
+    use crate::mc::Tap;
+    use crate::Storage;
+    use std::vec;
+
+    fn config() -> McConfig {
+        McConfig {
+            particles: 60,
+            box_x: 4.0,
+            box_z: 4.0,
+            seed: 11,
+            ..McConfig::default()
+        }
+    }
+
+    /// Runs `f` on a simulation of 60 spheres stopped in the middle of a tap's settle.
+    fn with_mc(f: impl FnOnce(&mut Mc<'_>)) {
+        let size = Mc::storage_size(&config()).unwrap();
+        let (mut floats, mut words) = (vec![0.0; size.floats], vec![0u32; size.words]);
+        let storage = Storage {
+            floats: &mut floats,
+            words: &mut words,
+        };
+        let mut mc = Mc::new(&config(), storage).unwrap();
+        mc.pour().unwrap();
+        mc.begin_tap(Tap::Lift { gamma: 0.25 }).unwrap();
+        mc.advance(mc.sample_every() + 100).unwrap();
+        f(&mut mc);
+    }
+
+    /// Every part of the state, changed alone, changes the hash.
+    #[test]
+    fn each_part_changes_the_hash() {
+        type Change = fn(&mut Mc<'_>);
+        let changes: [(&str, Change); 21] = [
+            ("config", |m| m.config.beta = 9.0),
+            ("placed", |m| m.placed -= 1),
+            ("x", |m| m.positions[7][0] += 1e-12),
+            ("y", |m| m.positions[7][1] += 1e-12),
+            ("z", |m| m.positions[59][2] += 1e-12),
+            ("delta", |m| m.delta *= 0.5),
+            ("phase", |m| m.phase = Phase::Idle),
+            ("operation", |m| m.settle.operation = Operation::Pour),
+            ("outcome", |m| m.settle.outcome = Outcome::Capped),
+            ("settle trials", |m| m.settle.trials += 1),
+            ("settle accepted", |m| m.settle.accepted += 1),
+            ("window", |m| m.settle.window_accepted += 1),
+            ("samples", |m| m.settle.samples += 1),
+            ("passes", |m| m.settle.passes += 1),
+            ("fraction", |m| m.settle.fraction += 1e-9),
+            ("height", |m| m.settle.height += 1e-9),
+            ("trials", |m| m.trials += 1),
+            ("accepted", |m| m.accepted += 1),
+            ("taps", |m| m.taps += 1),
+            ("global samples", |m| m.samples += 1),
+            ("rng", |m| {
+                m.rng.next_u64();
+            }),
+        ];
+        for (label, change) in changes {
+            with_mc(|mc| {
+                let before = mc.state_hash();
+                change(mc);
+                assert_ne!(mc.state_hash(), before, "{label}");
+            });
+        }
+        with_mc(|mc| {
+            let before = mc.state_hash();
+            let (state, stream) = mc.rng.raw();
+            mc.rng = Rng::from_raw(state, stream ^ 1);
+            assert_ne!(mc.state_hash(), before, "rng stream");
+            mc.phase = Phase::Placing { attempts: 3 };
+            let before = mc.state_hash();
+            mc.phase = Phase::Placing { attempts: 4 };
+            assert_ne!(mc.state_hash(), before, "attempts");
+        });
+    }
+
+    /// What does not decide the future does not enter the hash: unused capacity, the configured
+    /// seed, the sign of a zero.
+    #[test]
+    fn derived_and_unused_parts_do_not() {
+        with_mc(|mc| {
+            let before = mc.state_hash();
+            mc.config.seed ^= 1;
+            mc.config.stream ^= 1;
+            mc.grid.build(&mc.positions[..10]).unwrap();
+            mc.columns.fill(7.0);
+            assert_eq!(mc.state_hash(), before);
+            mc.placed -= 1;
+            let h = mc.state_hash();
+            mc.positions[59] = [1.0, 2.0, 3.0];
+            assert_eq!(mc.state_hash(), h, "unused capacity hashed");
+            mc.settle.fraction = 0.0;
+            let h = mc.state_hash();
+            mc.settle.fraction = -0.0;
+            assert_eq!(mc.state_hash(), h, "−0.0 hashed apart from +0.0");
+        });
+    }
+
+    #[test]
+    fn digest_covers_each_dynamic_field_but_not_the_seed() {
+        let base = config();
+        let d = Mc::config_digest(&base);
+        assert_eq!(
+            Mc::config_digest(&McConfig {
+                seed: 5,
+                stream: 6,
+                ..base
+            }),
+            d
+        );
+        let mut measure = base.measure;
+        measure.slab_margin = 1.0;
+        let others = [
+            McConfig {
+                particles: 61,
+                ..base
+            },
+            McConfig {
+                adapt: false,
+                ..base
+            },
+            McConfig {
+                rule: SettleRule::FractionOnly,
+                ..base
+            },
+            McConfig {
+                lateral_amplitude: LateralAmplitude::HeightProportional,
+                ..base
+            },
+            McConfig {
+                cell_capacity: 99,
+                ..base
+            },
+            McConfig { measure, ..base },
+        ];
+        for c in others {
+            assert_ne!(Mc::config_digest(&c), d, "{c:?}");
+        }
+    }
+}
