@@ -42,7 +42,7 @@ fn reseal(bytes: &mut [u8]) {
     bytes[body..].copy_from_slice(&sum.to_le_bytes());
 }
 
-/// Payload offsets (see `tapsim_kernel::mc` replay docs), as offsets into the whole snapshot.
+/// Payload offsets (the layout on `Mc::write_snapshot`), as offsets into the whole snapshot.
 mod at {
     use super::HEADER_LEN;
     pub const PLACED: usize = HEADER_LEN + 4;

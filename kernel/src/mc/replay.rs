@@ -7,46 +7,7 @@
 //! they are neither hashed nor written, and reading a snapshot rebuilds the slot cells from the
 //! centers (slot order inside a cell never affects a result).
 //!
-//! # Payload of an MC snapshot (engine tag 1, format version 1)
-//!
-//! Little-endian, floats as exact bits; the header around it is in [`crate::snapshot`], its
-//! configuration digest is [`Mc::config_digest`].
-//!
-//! | offset | size   | field                                                                |
-//! |-------:|-------:|----------------------------------------------------------------------|
-//! | 0      | 4      | N (`particles`), `u32`                                               |
-//! | 4      | 4      | placed, `u32`                                                        |
-//! | 8      | 8      | configured seed, `u64`                                               |
-//! | 16     | 8      | configured stream, `u64`                                             |
-//! | 24     | 16     | RNG state, `u128`                                                    |
-//! | 40     | 16     | RNG stream, `u128`                                                   |
-//! | 56     | 8      | δ, `f64`                                                             |
-//! | 64     | 4      | phase: 0 idle, 1 placing, 2 settling, `u32`                          |
-//! | 68     | 8      | placement attempts (0 unless placing), `u64`                         |
-//! | 76     | 4      | settle operation: 0 none, 1 pour, 2 tap, `u32`                       |
-//! | 80     | 4      | settle outcome: 0 running, 1 converged, 2 capped, 3 frozen, 4 placement failed |
-//! | 84     | 8      | settle trials, `u64`                                                 |
-//! | 92     | 8      | settle accepted, `u64`                                               |
-//! | 100    | 8      | settle accepted in the current adaptation window, `u64`              |
-//! | 108    | 4      | settle samples, `u32`                                                |
-//! | 112    | 4      | settle consecutive passing samples, `u32`                            |
-//! | 116    | 8      | last sampled bulk fraction, `f64`                                    |
-//! | 124    | 8      | last sampled mean height, `f64`                                      |
-//! | 132    | 8      | trials since creation, `u64`                                         |
-//! | 140    | 8      | accepted since creation, `u64`                                       |
-//! | 148    | 8      | taps since the last pour, `u64`                                      |
-//! | 156    | 8      | samples since creation, `u64`                                        |
-//! | 164    | 24 × placed | centers x, y, z of particles 0 .. placed, `f64`                 |
-//!
-//! A whole snapshot is therefore `204 + 24 × placed` bytes.
-//!
-//! # State hash
-//!
-//! FNV-1a 64 ([`crate::snapshot::Fnv64`], floats canonicalized) over, in this order: the engine tag
-//! (`u32` 1), the configuration digest (`u64`), N and placed (`u32`), the placed centers (x, y, z
-//! of particle 0, 1, …), δ, the phase tag and attempts, the settle record in payload order, the four
-//! global counters, and the RNG state and stream (`u128`). The configured seed and stream are not
-//! hashed: the RNG's own state carries everything they still decide.
+//! The byte layout is documented on [`Mc::write_snapshot`], the hash order on [`Mc::state_hash`].
 
 use super::{LateralAmplitude, Mc, McConfig, Operation, Outcome, Phase, Settle, SettleRule};
 use crate::measure::MeasureConfig;
@@ -131,9 +92,15 @@ impl Mc<'_> {
         h.finish()
     }
 
-    /// FNV-1a 64 of the whole state in the documented order (see the module docs): equal hashes
-    /// mean (up to hash collisions) equal futures. Unused capacity is skipped, −0.0 hashes as
-    /// +0.0.
+    /// FNV-1a 64 of the whole state: equal hashes mean (up to hash collisions) equal futures.
+    ///
+    /// Fed through [`crate::snapshot::Fnv64`] (little-endian, floats canonicalized: −0.0 as +0.0),
+    /// in this order: the engine tag (`u32` 1), the configuration digest (`u64`), N and placed
+    /// (`u32`), the placed centers (x, y, z of particle 0, 1, …, `f64`), δ, the phase tag (`u32`)
+    /// and attempts (`u64`), the settle record in the payload order of [`Mc::write_snapshot`],
+    /// the four global counters (`u64`), and the RNG state and stream (`u128`). Unused capacity
+    /// (centers past `placed`) is skipped. The configured seed and stream are not hashed: the
+    /// RNG's own state carries everything they still decide.
     pub fn state_hash(&self) -> u64 {
         let mut h = Fnv64::new();
         h.u32(ENGINE_MC)
@@ -183,6 +150,41 @@ impl Mc<'_> {
 
     /// Writes a snapshot of the whole state into the start of `out` and returns its length,
     /// [`Mc::snapshot_size`]. Works at any time, also in the middle of a pour or a settle.
+    ///
+    /// # Layout
+    ///
+    /// The payload (engine tag 1, format version 1) inside the header and checksum described in
+    /// [`crate::snapshot`]; offsets are from the payload's start (add 32 for the whole snapshot).
+    /// Little-endian, floats as exact bits; the header's configuration digest is
+    /// [`Mc::config_digest`].
+    ///
+    /// | offset | size   | field                                                                |
+    /// |-------:|-------:|----------------------------------------------------------------------|
+    /// | 0      | 4      | N (`particles`), `u32`                                               |
+    /// | 4      | 4      | placed, `u32`                                                        |
+    /// | 8      | 8      | configured seed, `u64`                                               |
+    /// | 16     | 8      | configured stream, `u64`                                             |
+    /// | 24     | 16     | RNG state, `u128`                                                    |
+    /// | 40     | 16     | RNG stream, `u128`                                                   |
+    /// | 56     | 8      | δ, `f64`                                                             |
+    /// | 64     | 4      | phase: 0 idle, 1 placing, 2 settling, `u32`                          |
+    /// | 68     | 8      | placement attempts (0 unless placing), `u64`                         |
+    /// | 76     | 4      | settle operation: 0 none, 1 pour, 2 tap, `u32`                       |
+    /// | 80     | 4      | settle outcome: 0 running, 1 converged, 2 capped, 3 frozen, 4 placement failed |
+    /// | 84     | 8      | settle trials, `u64`                                                 |
+    /// | 92     | 8      | settle accepted, `u64`                                               |
+    /// | 100    | 8      | settle accepted in the current adaptation window, `u64`              |
+    /// | 108    | 4      | settle samples, `u32`                                                |
+    /// | 112    | 4      | settle consecutive passing samples, `u32`                            |
+    /// | 116    | 8      | last sampled bulk fraction, `f64`                                    |
+    /// | 124    | 8      | last sampled mean height, `f64`                                      |
+    /// | 132    | 8      | trials since creation, `u64`                                         |
+    /// | 140    | 8      | accepted since creation, `u64`                                       |
+    /// | 148    | 8      | taps since the last pour, `u64`                                      |
+    /// | 156    | 8      | samples since creation, `u64`                                        |
+    /// | 164    | 24 × placed | centers x, y, z of particles 0 .. placed, `f64`                 |
+    ///
+    /// A whole snapshot is therefore `204 + 24 × placed` bytes.
     ///
     /// # Errors
     /// [`Error::BufferTooSmall`] if `out` is shorter than [`Mc::snapshot_size`]; nothing is
