@@ -280,7 +280,7 @@ fn refused(target: &mut Mc<'_>, before: &Fingerprint, bytes: &[u8], expected: Op
         Some(e) => assert_eq!(r, Err(e)),
         None => assert!(r.is_err(), "accepted a damaged snapshot"),
     }
-    assert_eq!(fingerprint(target).hash, before.hash, "target changed");
+    assert_eq!(&fingerprint(target), before, "target changed");
 }
 
 #[test]
@@ -294,15 +294,7 @@ fn every_flipped_byte_is_refused_and_the_target_untouched() {
             let r = target.read_snapshot(&bad);
             assert!(r.is_err(), "byte {i} ^ {mask:#04x} accepted");
             bad[i] ^= mask;
-            // The cheap check per attempt; the full fingerprint below and in a sample.
-            assert_eq!(
-                target.state_hash(),
-                before.hash,
-                "byte {i} changed the target"
-            );
-        }
-        if i % 997 == 0 {
-            assert_eq!(fingerprint(&target), before, "byte {i}");
+            assert_eq!(fingerprint(&target), before, "byte {i} changed the target");
         }
     }
     assert_eq!(fingerprint(&target), before);
@@ -488,6 +480,14 @@ fn values_out_of_range_are_refused_even_with_a_valid_checksum() {
         assert_eq!(r, Err(Error::SnapshotCorrupt), "{label}");
         assert_eq!(fingerprint(&target), before, "{label}: target changed");
     }
+    // The refusals (some after the slot cells were refilled and rebuilt) left no trace on the
+    // target's future: it continues exactly like a twin that never saw them.
+    let mut twin = busy_target(&small());
+    finish(&mut target, u64::MAX);
+    finish(&mut twin, u64::MAX);
+    target.tap(GAMMA).unwrap();
+    twin.tap(GAMMA).unwrap();
+    assert_eq!(target.state_hash(), twin.state_hash());
 }
 
 #[test]
