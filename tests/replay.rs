@@ -101,6 +101,8 @@ fn fingerprint(mc: &Mc<'_>) -> Fingerprint {
 const GOLDEN_HASH: u64 = 0x2090_61fc_e3fa_37c4;
 const GOLDEN_FRACTION_BITS: u64 = 0x3fe2_6bc0_87c2_c71f; // 0.5756533290461653
 const GOLDEN_TRIALS: u64 = 12_586_812;
+/// Length and FNV-1a 64 of the scenario's final snapshot: pins the byte format as well.
+const GOLDEN_SNAPSHOT: (usize, u64) = (12_204, 0xadcd_28ad_456d_c7a6);
 
 #[test]
 fn golden_hash_of_pour_and_five_taps() {
@@ -126,6 +128,16 @@ fn golden_hash_of_pour_and_five_taps() {
         v.to_bits(),
         f64::from_bits(GOLDEN_FRACTION_BITS),
         m.trials,
+    );
+    let snap = snapshot_of(&mc);
+    let actual = (snap.len(), fnv1a64(&snap));
+    assert!(
+        actual == GOLDEN_SNAPSHOT,
+        "golden snapshot changed: actual ({}, {:#018x}) expected ({}, {:#018x})",
+        actual.0,
+        actual.1,
+        GOLDEN_SNAPSHOT.0,
+        GOLDEN_SNAPSHOT.1
     );
 }
 
