@@ -272,6 +272,62 @@ fn restore_of_a_fresh_simulation() {
     assert_eq!(b.measure().err(), Some(Error::Empty));
 }
 
+#[test]
+fn restore_at_random_points_of_a_run_continues_bit_for_bit() {
+    // A smaller bed so that many restore points are cheap; the points are drawn from a seeded
+    // stream and land in placements, settles and between operations alike.
+    let config = McConfig {
+        particles: 120,
+        box_x: 4.0,
+        box_z: 4.0,
+        seed: 77,
+        ..McConfig::default()
+    };
+    let script = |mc: &mut Mc<'_>, step: usize| match step {
+        0 => mc.begin_pour().map(drop),
+        1 => mc.begin_tap(GAMMA).map(drop),
+        _ => mc.begin_tap(Tap::Dilate { lambda: 1.1 }).map(drop),
+    };
+    let run_from = |mc: &mut Mc<'_>, mut step: usize| loop {
+        finish(mc, u64::MAX);
+        if step == 3 {
+            return mc.state_hash();
+        }
+        script(mc, step).unwrap();
+        step += 1;
+    };
+    let uninterrupted = run_from(&mut new_mc(&config).unwrap(), 0);
+    let mut x = 0x2545_f491_4f6c_dd1d_u64;
+    for point in 0..12 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let mut a = new_mc(&config).unwrap();
+        let mut step = 0;
+        // Walk to a random work count, then snapshot wherever the run is.
+        let mut budget = x % 3_000_000;
+        loop {
+            if !a.busy() {
+                if step == 3 {
+                    break;
+                }
+                script(&mut a, step).unwrap();
+                step += 1;
+            }
+            let used = a.advance(budget.min(250_000)).unwrap().used;
+            budget -= used.min(budget);
+            if budget == 0 {
+                break;
+            }
+        }
+        let snap = snapshot_of(&a);
+        let mut b = new_mc(&config).unwrap();
+        b.read_snapshot(&snap).unwrap();
+        assert_eq!(b.state_hash(), a.state_hash(), "point {point}");
+        assert_eq!(run_from(&mut b, step), uninterrupted, "point {point}");
+    }
+}
+
 // ---- refusals -------------------------------------------------------------------------------
 
 /// A mid-settle snapshot (every field in use) and a target in another state.
