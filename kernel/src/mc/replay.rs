@@ -140,12 +140,14 @@ impl Mc<'_> {
     /// the simulation, so a firmware host can size it at build time.
     ///
     /// # Errors
-    /// The configuration's validation errors.
+    /// The configuration's validation errors; [`Error::Capacity`] if the size does not fit in a
+    /// `usize` (only on 32-bit targets).
     pub fn max_snapshot_size(config: &McConfig) -> Result<usize, Error> {
         config.derive()?;
-        Ok(snapshot::snapshot_len(
-            FIXED_PAYLOAD + CENTER * config.particles as usize,
-        ))
+        CENTER
+            .checked_mul(config.particles as usize)
+            .and_then(|centers| centers.checked_add(snapshot::snapshot_len(FIXED_PAYLOAD)))
+            .ok_or(Error::Capacity)
     }
 
     /// Writes a snapshot of the whole state into the start of `out` and returns its length,
