@@ -98,11 +98,11 @@ fn fingerprint(mc: &Mc<'_>) -> Fingerprint {
 
 /// Pinned at commit e480e39 (the kernel's first MC engine); any change of the engine's results, or
 /// of the hash's order, changes them. Runs in debug and in release (`cargo test --release`).
-const GOLDEN_HASH: u64 = 0x2090_61fc_e3fa_37c4;
+const GOLDEN_HASH: u64 = 0xa58e_d494_bbe5_916b;
 const GOLDEN_FRACTION_BITS: u64 = 0x3fe2_6bc0_87c2_c71f; // 0.5756533290461653
 const GOLDEN_TRIALS: u64 = 12_586_812;
 /// Length and FNV-1a 64 of the scenario's final snapshot: pins the byte format as well.
-const GOLDEN_SNAPSHOT: (usize, u64) = (12_204, 0xadcd_28ad_456d_c7a6);
+const GOLDEN_SNAPSHOT: (usize, u64) = (12_204, 0x7069_5031_5a0d_5e82);
 
 #[test]
 fn golden_hash_of_pour_and_five_taps() {
@@ -501,8 +501,8 @@ fn values_out_of_range_are_refused_even_with_a_valid_checksum() {
             Box::new(|b| put_u32(b, at::PLACED, 499)),
         ),
         ("phase 3", Box::new(|b| put_u32(b, at::PHASE, 3))),
-        ("operation 3", Box::new(|b| put_u32(b, at::OPERATION, 3))),
-        ("outcome 5", Box::new(|b| put_u32(b, at::OUTCOME, 5))),
+        ("operation 4", Box::new(|b| put_u32(b, at::OPERATION, 4))),
+        ("outcome 6", Box::new(|b| put_u32(b, at::OUTCOME, 6))),
         (
             "settling but done",
             Box::new(|b| put_u32(b, at::OUTCOME, 1)),

@@ -52,6 +52,7 @@ impl Mc<'_> {
             pour_fraction,
             pour_attempts,
             lateral_amplitude,
+            ceiling,
             grid_height,
             cell_capacity,
             measure,
@@ -85,6 +86,7 @@ impl Mc<'_> {
             .f64(pour_fraction)
             .u32(pour_attempts)
             .u32(lateral_code(lateral_amplitude))
+            .f64(ceiling)
             .f64(grid_height)
             .u32(cell_capacity)
             .f64(slab_margin)
@@ -219,8 +221,11 @@ impl Mc<'_> {
         let centers = r.take(CENTER * image.placed as usize)?;
         r.finish()?;
         let centers = centers.as_chunks::<CENTER>().0;
-        let world = self.derived.world;
-        if !centers.iter().all(|c| world.contains(&decode_center(c))) {
+        let (world, top) = (self.derived.world, self.derived.top);
+        if !centers.iter().all(|c| {
+            let p = decode_center(c);
+            world.contains(&p) && p[1] <= top
+        }) {
             return Err(Error::SnapshotCorrupt);
         }
         // The slot cells are derived state: fill them with the new centers, checking overlap
@@ -418,6 +423,7 @@ fn operation_code(operation: Operation) -> u32 {
         Operation::None => 0,
         Operation::Pour => 1,
         Operation::Tap => 2,
+        Operation::Settle => 3,
     }
 }
 
@@ -426,6 +432,7 @@ fn decode_operation(code: u32) -> Result<Operation, Error> {
         0 => Ok(Operation::None),
         1 => Ok(Operation::Pour),
         2 => Ok(Operation::Tap),
+        3 => Ok(Operation::Settle),
         _ => Err(Error::SnapshotCorrupt),
     }
 }
@@ -437,6 +444,7 @@ fn outcome_code(outcome: Outcome) -> u32 {
         Outcome::Capped => 2,
         Outcome::Frozen => 3,
         Outcome::PlacementFailed => 4,
+        Outcome::Cancelled => 5,
     }
 }
 
@@ -447,6 +455,7 @@ fn decode_outcome(code: u32) -> Result<Outcome, Error> {
         2 => Ok(Outcome::Capped),
         3 => Ok(Outcome::Frozen),
         4 => Ok(Outcome::PlacementFailed),
+        5 => Ok(Outcome::Cancelled),
         _ => Err(Error::SnapshotCorrupt),
     }
 }
