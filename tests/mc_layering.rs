@@ -55,6 +55,27 @@ fn report(label: &str, peaks: &[f64], spacing: f64) -> f64 {
     mean
 }
 
+/// The second layer rests in the hollows of the floor layer: a floor layer of n spheres over the
+/// area A is (on average) a hexagonal net of spacing a = sqrt(2A/(√3 n)), and a sphere resting
+/// in one of its hollows sits sqrt(1 − a²/3) above it (sqrt(2/3) for a close-packed layer, a = d).
+/// Returns (predicted, measured) spacing of the first two layers.
+fn hollow_spacing(mc: &Mc<'_>, peaks: &[f64]) -> (f64, f64) {
+    let split = 0.5 * (peaks[0] + peaks[1]);
+    let floor = mc.positions().iter().filter(|p| p[1] < split).count() as f64;
+    let w = mc.world();
+    let a = (2.0 * w.lx * w.lz / (3f64.sqrt() * floor)).sqrt();
+    let predicted = (1.0 - a * a / 3.0).sqrt();
+    let measured = peaks[1] - peaks[0];
+    println!("floor layer: {floor} spheres, a = {a:.4} d; hollow height {predicted:.4}, measured {measured:.4}");
+    (predicted, measured)
+}
+
+/// A disordered, stretched hexagonal net is only on average a lattice of spacing a: allow 0.025 d
+/// between the hollow height of the mean spacing and the measured layer spacing (a prototype
+/// run measured 0.006–0.018 above the prediction, the sign of spheres resting on the closer
+/// triples of a disordered net).
+const HOLLOW_TOLERANCE: f64 = 0.025;
+
 #[test]
 fn paper_box_layers_stack_at_the_stretched_spacing() {
     // 12 d × 12 d cannot hold a close-packed layer (13.86 rows needed): floor layers are
@@ -78,5 +99,38 @@ fn paper_box_layers_stack_at_the_stretched_spacing() {
     assert!(
         mean < close_packed - 0.015,
         "spacing {mean} is close-packed, not stretched"
+    );
+    let (predicted, measured) = hollow_spacing(&mc, &peaks);
+    assert!(
+        (measured - predicted).abs() < HOLLOW_TOLERANCE,
+        "{measured} vs {predicted}"
+    );
+}
+
+#[test]
+fn commensurate_box_layers_rest_in_the_hollows_of_the_floor_layer() {
+    // 12 d × 7√3 d holds 14 rows of 12: a close-packed floor layer of 168, which would stack
+    // the layers at 0.5 + k sqrt(2/3). Tapping fills that layer only slowly (the paper needed
+    // 9×10⁴ taps to order its bed; a lifted close-packed layer is also jammed in-plane against
+    // cube moves), so after 100 taps check the mechanism instead: the spacing follows from the
+    // floor layer's density, with the close-packed heights as its limit.
+    let lz = 7.0 * 3f64.sqrt();
+    let cfg = McConfig {
+        particles: 1200,
+        box_z: lz,
+        seed: 3,
+        ..McConfig::default()
+    };
+    let mut mc = new_mc(&cfg).unwrap();
+    mc.pour().unwrap();
+    taps(&mut mc, 100);
+    let peaks = layer_heights(&mc, 4);
+    assert_eq!(peaks.len(), 4, "layers found: {peaks:?}");
+    report("12 d × 7√3 d", &peaks, (2.0f64 / 3.0).sqrt());
+    assert!((peaks[0] - 0.5).abs() < 0.02, "floor layer at {}", peaks[0]);
+    let (predicted, measured) = hollow_spacing(&mc, &peaks);
+    assert!(
+        (measured - predicted).abs() < HOLLOW_TOLERANCE,
+        "{measured} vs {predicted}"
     );
 }
