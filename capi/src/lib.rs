@@ -1,0 +1,40 @@
+//! # tapsim-capi
+//!
+//! The C ABI of tapsim: `libtapsim.a` and `libtapsim.so`, described by the generated header
+//! `include/tapsim.h` (cbindgen, from this crate; never edited by hand).
+//!
+//! The layers, top down:
+//!
+//! - [`mc`]: the exported `tapsim_mc_*` functions, one thin body each over the kernel's
+//!   [`tapsim_kernel::mc::Mc`].
+//! - [`types`]: the flat C structs (`tapsim_mc_config`, `tapsim_mc_progress`, `tapsim_mc_measures`,
+//!   `tapsim_mc_info`) and the integer constants that stand for Rust enums; checked conversions.
+//! - [`status`]: `tapsim_status`, one stable value per reason a call is refused.
+//! - [`version`]: the version, from Cargo's, checked at compile time.
+//! - `boundary` (private): the one macro every exported body goes through: it catches panics
+//!   (`TAPSIM_ERR_PANIC`, after which that simulation refuses every further call) and turns a
+//!   `Result` into a status.
+//! - `ptr` (private): every cast of a pointer from C, behind typed helpers that check NULL,
+//!   alignment, length and overlap with the simulation's own storage.
+//!
+//! Rules kept at the boundary: a refused call changes nothing; outputs are written only on success;
+//! every buffer comes with its length; values that select behaviour arrive as integers and are
+//! checked; there is no global state.
+#![cfg_attr(not(feature = "std"), no_std)]
+#![deny(missing_docs)]
+#![deny(unsafe_op_in_unsafe_fn)]
+#![allow(non_camel_case_types)]
+
+#[macro_use]
+mod boundary;
+mod ptr;
+
+pub mod mc;
+pub mod status;
+pub mod types;
+pub mod version;
+
+pub use mc::tapsim_mc;
+pub use status::*;
+pub use types::*;
+pub use version::*;

@@ -1,0 +1,564 @@
+//! The exported `tapsim_mc_*` functions: a hard-sphere Monte Carlo simulation for C hosts.
+//!
+//! Each body is one `ffi_boundary!` over the kernel's [`Mc`]: check every pointer (module `ptr`),
+//! convert the integers that stand for enums (module [`crate::types`]), call the kernel, and write
+//! the outputs only once the call has succeeded.
+
+use core::ffi::c_void;
+
+use tapsim_kernel::mc::{Mc, McConfig};
+
+use crate::ptr::{self, Layout, Region};
+use crate::status::*;
+use crate::types::{
+    self, tapsim_mc_config, tapsim_mc_info, tapsim_mc_measures, tapsim_mc_progress,
+};
+
+/// A Monte Carlo simulation (opaque). Made by `tapsim_mc_init` in caller memory or by
+/// `tapsim_mc_create` on the heap. No global state: any number may exist side by side, but one
+/// simulation must be used by one thread at a time.
+pub struct tapsim_mc {
+    _private: [u8; 0],
+}
+
+/// Marks a live handle (its first field).
+pub(crate) const HANDLE_MAGIC: u32 = 0x7A95_3C01;
+
+/// What a `tapsim_mc *` points at: the start of the simulation's buffer.
+#[repr(C)]
+pub(crate) struct Handle {
+    /// [`HANDLE_MAGIC`] while live; first, so it can be checked before anything else is read.
+    pub(crate) magic: u32,
+    /// Set when a call panicked: the state may be half-updated, so every later call is refused.
+    pub(crate) poisoned: bool,
+    /// Made by `tapsim_mc_create` (tapsim frees it) rather than `tapsim_mc_init`.
+    owned: bool,
+    /// The whole buffer: caller buffers may not overlap it.
+    pub(crate) region: Region,
+    /// Bytes from the buffer's start to the handle (alignment padding).
+    offset: usize,
+    mc: Mc<'static>,
+}
+
+/// The byte layout a configuration needs.
+fn layout(config: &McConfig) -> Result<Layout, tapsim_status> {
+    Layout::new(Mc::storage_size(config).map_err(from_error)?)
+}
+
+/// The kernel's error as a status.
+fn kernel<T>(result: Result<T, tapsim_kernel::Error>) -> Result<T, tapsim_status> {
+    result.map_err(from_error)
+}
+
+/// The default configuration: the paper's bed (3456 spheres of diameter d = 1 in a 12 × 12 box,
+/// β* = ∞, gravity on, seed 1, stream 0; every field's default is in its comment), with
+/// `struct_size` and `magic` set. Start every configuration here.
+#[no_mangle]
+pub extern "C" fn tapsim_mc_config_default() -> tapsim_mc_config {
+    ffi_boundary!(fallback = types::ZEROED_CONFIG, {
+        tapsim_mc_config::from_kernel(&McConfig::default())
+    })
+}
+
+/// Writes to `*size` the number of bytes `tapsim_mc_init` needs for `config`: the handle, the
+/// arrays and any alignment padding. A pure function of the configuration: a firmware host can
+/// compute it once and size a static buffer. The buffer must also be aligned to
+/// `TAPSIM_STORAGE_ALIGN` bytes.
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_CONFIG_VERSION`,
+/// `TAPSIM_ERR_UNKNOWN_ENUM`, `TAPSIM_ERR_INVALID_CONFIG`, `TAPSIM_ERR_BOX_TOO_SMALL`,
+/// `TAPSIM_ERR_CAPACITY` (the size does not fit a `size_t`).
+///
+/// # Safety
+/// `config` is NULL or points at a readable `tapsim_mc_config`; `size` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_storage_size(
+    config: *const tapsim_mc_config,
+    size: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!({
+        // SAFETY: the function's contract.
+        let config = unsafe { ptr::config(config) }?.to_kernel()?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(size, &Region::NONE) }?;
+        out.write(layout(&config)?.total);
+        Ok(())
+    })
+}
+
+/// Makes a simulation of `config` inside `buffer` (`len` bytes, aligned to `TAPSIM_STORAGE_ALIGN`,
+/// at least `tapsim_mc_storage_size` bytes) and writes its handle to `*sim`. Allocates nothing:
+/// the simulation lives entirely in the buffer, which the caller owns. Keep the buffer alive and
+/// untouched while the simulation is used; to end it, just stop using it (no destroy). The buffer's
+/// old contents do not matter (it is zeroed); re-initialising a buffer starts a new simulation.
+/// No particles are placed yet: pour (`tapsim_mc_pour`) or import (`tapsim_mc_set_positions`).
+///
+/// # Errors
+/// As `tapsim_mc_storage_size`, and `TAPSIM_ERR_MISALIGNED` (buffer), `TAPSIM_ERR_STORAGE_TOO_SMALL`
+/// (`len`), `TAPSIM_ERR_ALIASED` (`sim` inside the buffer).
+///
+/// # Safety
+/// `buffer` is NULL or valid for reads and writes of `len` bytes, and stays valid and otherwise
+/// unused while the simulation is used; `config` as in `tapsim_mc_storage_size`; `sim` is NULL or
+/// writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_init(
+    buffer: *mut c_void,
+    len: usize,
+    config: *const tapsim_mc_config,
+    sim: *mut *mut tapsim_mc,
+) -> tapsim_status {
+    ffi_boundary!({
+        // SAFETY: the function's contract.
+        let config = unsafe { ptr::config(config) }?.to_kernel()?;
+        let layout = layout(&config)?;
+        // SAFETY: the function's contract.
+        let region = unsafe { ptr::buffer_region(buffer, len, &layout) }?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(sim, &region) }?;
+        // SAFETY: the function's contract.
+        let carved = unsafe { ptr::carve(buffer, len, &layout) }?;
+        let mc = kernel(Mc::new(&config, carved.storage))?;
+        let handle = Handle {
+            magic: HANDLE_MAGIC,
+            poisoned: false,
+            owned: false,
+            region: carved.region,
+            offset: carved.offset,
+            mc,
+        };
+        out.write(ptr::install(carved.handle, handle));
+        Ok(())
+    })
+}
+
+/// Like `tapsim_mc_init`, but allocates the buffer itself (once, with the system allocator) and
+/// writes the handle to `*sim`. Free it with `tapsim_mc_destroy`. Nothing else in tapsim
+/// allocates.
+///
+/// # Errors
+/// As `tapsim_mc_storage_size`, and `TAPSIM_ERR_OUT_OF_MEMORY`.
+///
+/// # Safety
+/// `config` as in `tapsim_mc_storage_size`; `sim` is NULL or writable.
+#[cfg(feature = "std")]
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_create(
+    config: *const tapsim_mc_config,
+    sim: *mut *mut tapsim_mc,
+) -> tapsim_status {
+    ffi_boundary!({
+        // SAFETY: the function's contract.
+        let config = unsafe { ptr::config(config) }?.to_kernel()?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(sim, &Region::NONE) }?;
+        let layout = layout(&config)?;
+        let buffer = ptr::allocate(&layout);
+        // SAFETY: `buffer` is NULL or fresh memory of `layout.total` bytes, owned by the handle.
+        let carved = match unsafe { ptr::carve(buffer, layout.total, &layout) } {
+            Ok(carved) => carved,
+            Err(status) => {
+                let status = if buffer.is_null() {
+                    TAPSIM_ERR_OUT_OF_MEMORY
+                } else {
+                    status
+                };
+                // SAFETY: from `allocate` above, never handed out.
+                unsafe { ptr::free(buffer, layout.total) };
+                return Err(status);
+            }
+        };
+        let mc = match Mc::new(&config, carved.storage) {
+            Ok(mc) => mc,
+            Err(error) => {
+                // SAFETY: as above.
+                unsafe { ptr::free(buffer, layout.total) };
+                return Err(from_error(error));
+            }
+        };
+        let handle = Handle {
+            magic: HANDLE_MAGIC,
+            poisoned: false,
+            owned: true,
+            region: carved.region,
+            offset: carved.offset,
+            mc,
+        };
+        out.write(ptr::install(carved.handle, handle));
+        Ok(())
+    })
+}
+
+/// Frees a simulation made by `tapsim_mc_create` (poisoned or not); `sim` is invalid afterwards.
+/// `sim` may be NULL: then nothing happens and `TAPSIM_OK` is returned, as with `free(NULL)`.
+///
+/// # Errors
+/// `TAPSIM_ERR_BAD_HANDLE` (not a live simulation), `TAPSIM_ERR_NOT_OWNED` (made by
+/// `tapsim_mc_init`: the caller owns that memory), `TAPSIM_ERR_MISALIGNED`.
+///
+/// # Safety
+/// `sim` is NULL or a handle from `tapsim_mc_create` / `tapsim_mc_init` not yet destroyed, used
+/// by no other thread.
+#[cfg(feature = "std")]
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_destroy(sim: *mut tapsim_mc) -> tapsim_status {
+    ffi_boundary!({
+        if sim.is_null() {
+            return Ok(());
+        }
+        // SAFETY: the function's contract.
+        let handle = unsafe { ptr::live_handle(sim) }?;
+        if !handle.owned {
+            return Err(TAPSIM_ERR_NOT_OWNED);
+        }
+        let (offset, bytes) = (handle.offset, handle.region.bytes());
+        handle.magic = 0;
+        // SAFETY: an owned handle sits `offset` bytes into memory from `allocate` of `bytes` bytes.
+        unsafe { ptr::free_handle(sim, offset, bytes) };
+        Ok(())
+    })
+}
+
+/// Starts a pour: N centers placed uniformly at random without overlap, then a settle from
+/// δ = `delta_pour`. Any previous bed is discarded and the tap count reset. Run it with
+/// `tapsim_mc_advance`; `progress` (may be NULL) receives the progress so far.
+///
+/// # Errors
+/// `TAPSIM_ERR_BUSY` while another operation runs; handle errors (`TAPSIM_ERR_NULL`,
+/// `TAPSIM_ERR_BAD_HANDLE`, `TAPSIM_ERR_POISONED`, `TAPSIM_ERR_MISALIGNED`);
+/// `TAPSIM_ERR_ALIASED` if `progress` lies inside the simulation's storage.
+///
+/// # Safety
+/// `sim` is NULL or a live handle used by no other thread; `progress` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_begin_pour(
+    sim: *mut tapsim_mc,
+    progress: *mut tapsim_mc_progress,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let p = kernel(handle.mc.begin_pour())?;
+        if let Some(out) = out {
+            out.write(p.into());
+        }
+        Ok(())
+    })
+}
+
+/// Starts a tap of kind `kind` (`TAPSIM_TAP_LIFT`: amount = γ > 0 in d; `TAPSIM_TAP_DILATE`:
+/// amount = λ > 1), then a settle from δ = `delta_tap`. Run it with `tapsim_mc_advance`;
+/// `progress` (may be NULL) receives the progress so far.
+///
+/// # Errors
+/// `TAPSIM_ERR_UNKNOWN_ENUM` (kind), `TAPSIM_ERR_INVALID_ARGUMENT` (γ ≤ 0, λ ≤ 1, NaN or infinite),
+/// `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY` (nothing poured or imported yet),
+/// `TAPSIM_ERR_GRID_TOO_LOW` (raise `grid_height`); handle errors as `tapsim_mc_begin_pour`.
+///
+/// # Safety
+/// As `tapsim_mc_begin_pour`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_begin_tap(
+    sim: *mut tapsim_mc,
+    kind: u32,
+    amount: f64,
+    progress: *mut tapsim_mc_progress,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        let tap = types::tap(kind, amount)?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let p = kernel(handle.mc.begin_tap(tap))?;
+        if let Some(out) = out {
+            out.write(p.into());
+        }
+        Ok(())
+    })
+}
+
+/// Runs the pour or tap in progress for at most `budget` work units (trial moves, or placement
+/// attempts while a pour places its particles) and writes the progress to `*progress` (may be
+/// NULL). Call it from a host's main loop until `progress.done` is 1: any slicing of a run gives
+/// bit-identical results to the blocking `tapsim_mc_pour` / `tapsim_mc_tap`. About 70 ns per unit.
+///
+/// # Errors
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (budget 0), `TAPSIM_ERR_IDLE` (nothing in progress),
+/// `TAPSIM_ERR_CAPACITY` (a cell of the open top layer would overflow: the simulation stays just
+/// before that trial, the operation still open); handle errors as `tapsim_mc_begin_pour`.
+///
+/// # Safety
+/// As `tapsim_mc_begin_pour`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_advance(
+    sim: *mut tapsim_mc,
+    budget: u64,
+    progress: *mut tapsim_mc_progress,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        if budget == 0 {
+            return Err(TAPSIM_ERR_INVALID_ARGUMENT);
+        }
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let p = kernel(handle.mc.advance(budget))?;
+        if let Some(out) = out {
+            out.write(p.into());
+        }
+        Ok(())
+    })
+}
+
+/// Stops the pour or tap in progress; the bed stays as it is (outcome `TAPSIM_OUTCOME_CAPPED`).
+/// Does nothing when idle.
+///
+/// # Errors
+/// Handle errors as `tapsim_mc_begin_pour`.
+///
+/// # Safety
+/// `sim` is NULL or a live handle used by no other thread.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_cancel(sim: *mut tapsim_mc) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        handle.mc.cancel();
+        Ok(())
+    })
+}
+
+/// Pours and settles, blocking until done (the paper's bed: about 1.5 s). `progress` (may be NULL)
+/// receives the final progress: check its `outcome`.
+///
+/// # Errors
+/// As `tapsim_mc_begin_pour` and `tapsim_mc_advance`.
+///
+/// # Safety
+/// As `tapsim_mc_begin_pour`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_pour(
+    sim: *mut tapsim_mc,
+    progress: *mut tapsim_mc_progress,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let p = kernel(handle.mc.pour())?;
+        if let Some(out) = out {
+            out.write(p.into());
+        }
+        Ok(())
+    })
+}
+
+/// Taps and settles, blocking until done (a γ = 0.25 tap of the paper's bed: about 1 s). Arguments
+/// as `tapsim_mc_begin_tap`; `progress` (may be NULL) receives the final progress.
+///
+/// # Errors
+/// As `tapsim_mc_begin_tap` and `tapsim_mc_advance`.
+///
+/// # Safety
+/// As `tapsim_mc_begin_pour`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_tap(
+    sim: *mut tapsim_mc,
+    kind: u32,
+    amount: f64,
+    progress: *mut tapsim_mc_progress,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        let tap = types::tap(kind, amount)?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let p = kernel(handle.mc.tap(tap))?;
+        if let Some(out) = out {
+            out.write(p.into());
+        }
+        Ok(())
+    })
+}
+
+/// Measures the bed (O(N)) into `*measures` (required).
+///
+/// # Errors
+/// `TAPSIM_ERR_EMPTY` before a pour or import has placed every particle; `TAPSIM_ERR_NULL`,
+/// `TAPSIM_ERR_ALIASED`; handle errors as `tapsim_mc_begin_pour`.
+///
+/// # Safety
+/// `sim` as in `tapsim_mc_begin_pour`; `measures` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_measure(
+    sim: *mut tapsim_mc,
+    measures: *mut tapsim_mc_measures,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(measures, &handle.region) }?;
+        out.write(kernel(handle.mc.measure())?.into());
+        Ok(())
+    })
+}
+
+/// Writes to `*len` the number of bins the density profile at bin width `bin` (in d) needs.
+///
+/// # Errors
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (`bin` not positive and finite, or more than 2^32 bins),
+/// `TAPSIM_ERR_EMPTY`; `TAPSIM_ERR_NULL`, `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_mc_begin_pour`; `len` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_profile_len(
+    sim: *mut tapsim_mc,
+    bin: f64,
+    len: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(len, &handle.region) }?;
+        out.write(kernel(handle.mc.profile_len(bin))?);
+        Ok(())
+    })
+}
+
+/// Density profile n̄(y/d): the fraction of all centers in each bin `[k bin, (k + 1) bin)` (bin
+/// width in d), written to `out[0 .. *written]`; the values sum to 1. `out` holds `len` doubles;
+/// `tapsim_mc_profile_len` says how many are needed. Nothing is written on error.
+///
+/// # Errors
+/// `TAPSIM_ERR_BUFFER_TOO_SMALL` (`len` too small), `TAPSIM_ERR_INVALID_ARGUMENT` (`bin`),
+/// `TAPSIM_ERR_EMPTY`; `TAPSIM_ERR_NULL` (`out` or `written`), `TAPSIM_ERR_MISALIGNED`,
+/// `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_mc_begin_pour`; `out` is NULL or writable for `len` doubles; `written` is
+/// NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_profile(
+    sim: *mut tapsim_mc,
+    bin: f64,
+    out: *mut f64,
+    len: usize,
+    written: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let written = unsafe { ptr::output(written, &handle.region) }?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output_slice(out, len, &handle.region) }?;
+        written.write(kernel(handle.mc.profile(bin, out))?);
+        Ok(())
+    })
+}
+
+/// Copies the centers of the placed particles (N once poured or imported; fewer during a pour's
+/// placement, 0 before) to `out` as x0, y0, z0, x1, … in d, and writes the number of doubles
+/// written (3 × placed) to `*written`. `out` holds `len` doubles: 3 N always suffice
+/// (`tapsim_mc_info`).
+///
+/// # Errors
+/// `TAPSIM_ERR_BUFFER_TOO_SMALL`; `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`;
+/// handle errors.
+///
+/// # Safety
+/// As `tapsim_mc_profile`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_positions(
+    sim: *mut tapsim_mc,
+    out: *mut f64,
+    len: usize,
+    written: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let written = unsafe { ptr::output(written, &handle.region) }?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output_slice(out, len, &handle.region) }?;
+        let positions = handle.mc.positions().as_flattened();
+        let out = out
+            .get_mut(..positions.len())
+            .ok_or(TAPSIM_ERR_BUFFER_TOO_SMALL)?;
+        out.copy_from_slice(positions);
+        written.write(positions.len());
+        Ok(())
+    })
+}
+
+/// Replaces the bed with `len / 3` centers read from `positions` (x0, y0, z0, x1, … in d; `len`
+/// counts doubles and must be exactly 3 N). Each center needs 0 ≤ x < box_x, 0 ≤ z < box_z,
+/// y ≥ 0.5, and no two spheres may overlap. Nothing changes on error.
+///
+/// # Errors
+/// `TAPSIM_ERR_WRONG_LENGTH`, `TAPSIM_ERR_NOT_FINITE`, `TAPSIM_ERR_OUTSIDE_BOX`,
+/// `TAPSIM_ERR_OVERLAP`, `TAPSIM_ERR_CAPACITY`, `TAPSIM_ERR_BUSY`; `TAPSIM_ERR_NULL`,
+/// `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_mc_begin_pour`; `positions` is NULL or readable for `len` doubles.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_set_positions(
+    sim: *mut tapsim_mc,
+    positions: *const f64,
+    len: usize,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let flat = unsafe { ptr::input_slice(positions, len, &handle.region) }?;
+        let (centers, rest) = flat.as_chunks::<3>();
+        if !rest.is_empty() {
+            return Err(TAPSIM_ERR_WRONG_LENGTH);
+        }
+        kernel(handle.mc.set_positions(centers))
+    })
+}
+
+/// Writes the simulation's figures and state (particle count, box, grid height, intervals, δ,
+/// busy) to `*info` (required).
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_mc_begin_pour`; `info` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_get_info(
+    sim: *mut tapsim_mc,
+    info: *mut tapsim_mc_info,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(info, &handle.region) }?;
+        let mc = &handle.mc;
+        out.write(tapsim_mc_info {
+            box_x: mc.world().lx,
+            box_z: mc.world().lz,
+            grid_height: mc.grid_height(),
+            delta: mc.delta(),
+            adapt_every: mc.adapt_every(),
+            sample_every: mc.sample_every(),
+            particles: mc.config().particles,
+            placed: mc.positions().len() as u32,
+            busy: u32::from(mc.busy()),
+        });
+        Ok(())
+    })
+}
+
+/// Writes the simulation's configuration (as given at creation, `struct_size` and `magic` set) to
+/// `*config` (required).
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_mc_begin_pour`; `config` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_get_config(
+    sim: *mut tapsim_mc,
+    config: *mut tapsim_mc_config,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(config, &handle.region) }?;
+        out.write(tapsim_mc_config::from_kernel(handle.mc.config()));
+        Ok(())
+    })
+}

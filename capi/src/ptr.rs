@@ -1,0 +1,349 @@
+//! Every cast of a pointer that comes from C, behind typed helpers.
+//!
+//! Each helper checks what can be checked — NULL, alignment, a length that fits the address space,
+//! overlap with the simulation's own storage — and the caller's `# Safety` contract covers the
+//! rest (the memory is valid for the access and not used by anyone else during the call).
+
+use core::ffi::c_void;
+use core::mem::{align_of, size_of};
+use core::ptr::{addr_of, NonNull};
+
+use crate::mc::{tapsim_mc, Handle, HANDLE_MAGIC};
+use crate::status::*;
+use crate::types::{tapsim_mc_config, TAPSIM_MC_CONFIG_MAGIC, TAPSIM_STORAGE_ALIGN};
+use tapsim_kernel::{Storage, StorageSize};
+
+// The buffer need only be aligned for doubles; the handle (whose PCG state is a u128) may need
+// more, so it sits at the first address of the buffer aligned for it and the layout counts the
+// padding that can take.
+const _: () = assert!(align_of::<f64>() <= TAPSIM_STORAGE_ALIGN);
+const _: () = assert!(align_of::<u32>() <= TAPSIM_STORAGE_ALIGN);
+const _: () = assert!(align_of::<Handle>().is_multiple_of(TAPSIM_STORAGE_ALIGN));
+
+/// A byte range that caller buffers must not overlap (a simulation's storage), or none.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Region {
+    start: usize,
+    end: usize,
+}
+
+impl Region {
+    /// No region: nothing to avoid.
+    pub(crate) const NONE: Region = Region { start: 0, end: 0 };
+
+    fn overlaps(&self, start: usize, bytes: usize) -> bool {
+        bytes > 0 && start < self.end && self.start < start + bytes
+    }
+}
+
+/// An output location checked for NULL, alignment and aliasing. It is written only by
+/// [`Out::write`], so a body that fails before writing leaves the caller's memory untouched.
+pub(crate) struct Out<T>(NonNull<T>);
+
+impl<T> Out<T> {
+    /// Writes the output (without reading or dropping the old contents).
+    pub(crate) fn write(self, value: T) {
+        // SAFETY: checked at construction; the constructor's caller vouched for validity.
+        unsafe { self.0.as_ptr().write(value) }
+    }
+}
+
+/// Checks `p` for `bytes` bytes of `T`: not NULL, aligned, inside the address space, outside
+/// `avoid`.
+fn check<T>(p: *const T, bytes: usize, avoid: &Region) -> Result<NonNull<T>, tapsim_status> {
+    let nn = NonNull::new(p.cast_mut()).ok_or(TAPSIM_ERR_NULL)?;
+    let address = p as usize;
+    if !address.is_multiple_of(align_of::<T>()) {
+        return Err(TAPSIM_ERR_MISALIGNED);
+    }
+    if bytes > isize::MAX as usize || address.checked_add(bytes).is_none() {
+        return Err(TAPSIM_ERR_INVALID_ARGUMENT);
+    }
+    if avoid.overlaps(address, bytes) {
+        return Err(TAPSIM_ERR_ALIASED);
+    }
+    Ok(nn)
+}
+
+fn slice_bytes<T>(len: usize) -> Result<usize, tapsim_status> {
+    len.checked_mul(size_of::<T>())
+        .ok_or(TAPSIM_ERR_INVALID_ARGUMENT)
+}
+
+/// A required output.
+///
+/// # Safety
+/// `p` is NULL or valid for a write of one `T`.
+pub(crate) unsafe fn output<T>(p: *mut T, avoid: &Region) -> Result<Out<T>, tapsim_status> {
+    Ok(Out(check(p, size_of::<T>(), avoid)?))
+}
+
+/// An output the caller may leave NULL.
+///
+/// # Safety
+/// As [`output`].
+pub(crate) unsafe fn optional_output<T>(
+    p: *mut T,
+    avoid: &Region,
+) -> Result<Option<Out<T>>, tapsim_status> {
+    if p.is_null() {
+        Ok(None)
+    } else {
+        // SAFETY: the caller's contract.
+        unsafe { output(p, avoid) }.map(Some)
+    }
+}
+
+/// An input array of `len` elements.
+///
+/// # Safety
+/// `p` is NULL or valid for reads of `len` elements of `T`, not written during the call.
+pub(crate) unsafe fn input_slice<'a, T>(
+    p: *const T,
+    len: usize,
+    avoid: &Region,
+) -> Result<&'a [T], tapsim_status> {
+    let nn = check(p, slice_bytes::<T>(len)?, avoid)?;
+    // SAFETY: checked for NULL, alignment and size; validity is the caller's contract.
+    Ok(unsafe { core::slice::from_raw_parts(nn.as_ptr(), len) })
+}
+
+/// An output array of `len` elements (its old contents are never read).
+///
+/// # Safety
+/// `p` is NULL or valid for writes of `len` elements of `T`, not used by anyone else during the
+/// call, and — as for any C array of doubles — holds initialised bits.
+pub(crate) unsafe fn output_slice<'a, T>(
+    p: *mut T,
+    len: usize,
+    avoid: &Region,
+) -> Result<&'a mut [T], tapsim_status> {
+    let nn = check(p, slice_bytes::<T>(len)?, avoid)?;
+    // SAFETY: as `input_slice`, for writes.
+    Ok(unsafe { core::slice::from_raw_parts_mut(nn.as_ptr(), len) })
+}
+
+/// A configuration made by `tapsim_mc_config_default` of this version.
+///
+/// # Safety
+/// `p` is NULL or valid for reads of at least its own `struct_size` bytes.
+pub(crate) unsafe fn config<'a>(
+    p: *const tapsim_mc_config,
+) -> Result<&'a tapsim_mc_config, tapsim_status> {
+    // Only the first field is read before its size is known: a stale, shorter struct is never
+    // read past its end.
+    let nn = check(p, size_of::<usize>(), &Region::NONE)?;
+    // SAFETY: `struct_size` is the first field of every version of the struct.
+    let size = unsafe { addr_of!((*nn.as_ptr()).struct_size).read() };
+    if size != size_of::<tapsim_mc_config>() {
+        return Err(TAPSIM_ERR_CONFIG_VERSION);
+    }
+    // SAFETY: the struct is as large as this version's; every bit pattern of its fields is valid.
+    let config = unsafe { &*nn.as_ptr() };
+    if config.magic != TAPSIM_MC_CONFIG_MAGIC {
+        return Err(TAPSIM_ERR_CONFIG_VERSION);
+    }
+    Ok(config)
+}
+
+/// The live simulation behind `p`, poisoned or not.
+///
+/// # Safety
+/// `p` is NULL or points at memory valid for reads of a `u32`; if that holds the live magic, at a
+/// simulation made by `tapsim_mc_init` / `tapsim_mc_create`, used by no one else during the call.
+pub(crate) unsafe fn live_handle<'a>(p: *mut tapsim_mc) -> Result<&'a mut Handle, tapsim_status> {
+    let nn = check(p.cast::<Handle>(), size_of::<u32>(), &Region::NONE)?;
+    // SAFETY: `magic` is the first field of the `repr(C)` handle; read alone before anything else.
+    let magic = unsafe { addr_of!((*nn.as_ptr()).magic).read() };
+    if magic != HANDLE_MAGIC {
+        return Err(TAPSIM_ERR_BAD_HANDLE);
+    }
+    // SAFETY: the magic says it is a handle we wrote; the caller guarantees exclusive use.
+    Ok(unsafe { &mut *nn.as_ptr() })
+}
+
+/// The live, unpoisoned simulation behind `p`.
+///
+/// # Safety
+/// As [`live_handle`].
+pub(crate) unsafe fn handle<'a>(p: *mut tapsim_mc) -> Result<&'a mut Handle, tapsim_status> {
+    // SAFETY: the caller's contract.
+    let handle = unsafe { live_handle(p) }?;
+    if handle.poisoned {
+        return Err(TAPSIM_ERR_POISONED);
+    }
+    Ok(handle)
+}
+
+/// The C name of a handle.
+pub(crate) fn publish(handle: NonNull<Handle>) -> *mut tapsim_mc {
+    handle.as_ptr().cast()
+}
+
+/// Where the handle, the floats and the words go in one caller buffer: padding up to the handle's
+/// alignment (at most `slack` bytes), the handle, the floats, the words. Offsets are from the
+/// handle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Layout {
+    slack: usize,
+    floats_at: usize,
+    floats: usize,
+    words_at: usize,
+    words: usize,
+    /// Bytes the whole buffer needs.
+    pub(crate) total: usize,
+}
+
+impl Layout {
+    /// The layout for kernel storage `size`: handle, then floats, then words, each aligned.
+    pub(crate) fn new(size: StorageSize) -> Result<Layout, tapsim_status> {
+        let round = |n: usize| n.div_ceil(TAPSIM_STORAGE_ALIGN) * TAPSIM_STORAGE_ALIGN;
+        let floats_at = round(size_of::<Handle>());
+        let words_at = size
+            .floats
+            .checked_mul(size_of::<f64>())
+            .and_then(|b| b.checked_add(floats_at))
+            .ok_or(TAPSIM_ERR_CAPACITY)?;
+        let slack = align_of::<Handle>() - TAPSIM_STORAGE_ALIGN;
+        let total = size
+            .words
+            .checked_mul(size_of::<u32>())
+            .and_then(|b| b.checked_add(words_at))
+            .and_then(|b| b.checked_add(slack))
+            .filter(|&t| t <= isize::MAX as usize)
+            .ok_or(TAPSIM_ERR_CAPACITY)?;
+        Ok(Layout {
+            slack,
+            floats_at,
+            floats: size.floats,
+            words_at,
+            words: size.words,
+            total,
+        })
+    }
+}
+
+/// A caller buffer carved by a [`Layout`]: where the handle goes and the kernel's storage.
+pub(crate) struct Carved {
+    pub(crate) handle: NonNull<Handle>,
+    /// Bytes from the buffer's start to the handle.
+    pub(crate) offset: usize,
+    pub(crate) storage: Storage<'static>,
+    pub(crate) region: Region,
+}
+
+/// The byte range of a storage buffer, checked: not NULL, aligned to `TAPSIM_STORAGE_ALIGN`, large
+/// enough for `layout`.
+///
+/// # Safety
+/// None beyond the arguments being what they claim; nothing is read or written.
+pub(crate) unsafe fn buffer_region(
+    buffer: *mut c_void,
+    len: usize,
+    layout: &Layout,
+) -> Result<Region, tapsim_status> {
+    if buffer.is_null() {
+        return Err(TAPSIM_ERR_NULL);
+    }
+    let address = buffer as usize;
+    if !address.is_multiple_of(TAPSIM_STORAGE_ALIGN) {
+        return Err(TAPSIM_ERR_MISALIGNED);
+    }
+    if len < layout.total {
+        return Err(TAPSIM_ERR_STORAGE_TOO_SMALL);
+    }
+    let end = address
+        .checked_add(layout.total)
+        .ok_or(TAPSIM_ERR_INVALID_ARGUMENT)?;
+    Ok(Region {
+        start: address,
+        end,
+    })
+}
+
+/// Carves `buffer` (`len` bytes): checks it, zeroes the storage part, and hands out its pieces.
+///
+/// # Safety
+/// `buffer` is NULL or valid for reads and writes of `len` bytes, and stays valid and otherwise
+/// unused for as long as the simulation made in it is used.
+pub(crate) unsafe fn carve(
+    buffer: *mut c_void,
+    len: usize,
+    layout: &Layout,
+) -> Result<Carved, tapsim_status> {
+    // SAFETY: only checks.
+    let region = unsafe { buffer_region(buffer, len, layout) }?;
+    let start = NonNull::new(buffer.cast::<u8>()).ok_or(TAPSIM_ERR_NULL)?;
+    let offset =
+        (start.as_ptr() as usize).next_multiple_of(align_of::<Handle>()) - start.as_ptr() as usize;
+    debug_assert!(offset <= layout.slack);
+    // SAFETY: every piece lies inside the checked `layout.total` bytes (the padding is at most
+    // `slack`), each aligned (the handle to its own alignment, the arrays to 8 after it); zeroed
+    // before they are viewed as numbers; the pieces do not overlap each other or the handle.
+    unsafe {
+        let base = start.add(offset);
+        let floats = base.as_ptr().add(layout.floats_at).cast::<f64>();
+        let words = base.as_ptr().add(layout.words_at).cast::<u32>();
+        floats.write_bytes(0, layout.floats);
+        words.write_bytes(0, layout.words);
+        Ok(Carved {
+            handle: base.cast::<Handle>(),
+            offset,
+            storage: Storage {
+                floats: core::slice::from_raw_parts_mut(floats, layout.floats),
+                words: core::slice::from_raw_parts_mut(words, layout.words),
+            },
+            region,
+        })
+    }
+}
+
+/// Writes a new handle into its place in a carved buffer.
+pub(crate) fn install(carved_handle: NonNull<Handle>, handle: Handle) -> *mut tapsim_mc {
+    // SAFETY: `carve` checked the place: inside the buffer, aligned, not overlapping the storage.
+    unsafe { carved_handle.as_ptr().write(handle) };
+    publish(carved_handle)
+}
+
+/// Allocates `layout.total` bytes aligned to `TAPSIM_STORAGE_ALIGN`, or NULL.
+#[cfg(feature = "std")]
+pub(crate) fn allocate(layout: &Layout) -> *mut c_void {
+    match std::alloc::Layout::from_size_align(layout.total.max(1), TAPSIM_STORAGE_ALIGN) {
+        // SAFETY: the size is non-zero.
+        Ok(l) => unsafe { std::alloc::alloc(l) }.cast(),
+        Err(_) => core::ptr::null_mut(),
+    }
+}
+
+/// Frees memory from [`allocate`] of `bytes` bytes; NULL is ignored.
+///
+/// # Safety
+/// `p` is NULL or came from [`allocate`] with a layout of `bytes` total bytes and is not used
+/// afterwards.
+#[cfg(feature = "std")]
+pub(crate) unsafe fn free(p: *mut c_void, bytes: usize) {
+    if p.is_null() {
+        return;
+    }
+    if let Ok(l) = std::alloc::Layout::from_size_align(bytes.max(1), TAPSIM_STORAGE_ALIGN) {
+        // SAFETY: the caller's contract.
+        unsafe { std::alloc::dealloc(p.cast(), l) }
+    }
+}
+
+/// Frees the memory of an owned handle, which sits `offset` bytes into it.
+///
+/// # Safety
+/// As [`free`], for the handle's buffer.
+#[cfg(feature = "std")]
+pub(crate) unsafe fn free_handle(sim: *mut tapsim_mc, offset: usize, bytes: usize) {
+    // SAFETY: the handle was placed `offset` bytes into the allocation.
+    unsafe { free(sim.cast::<u8>().sub(offset).cast(), bytes) }
+}
+
+impl Region {
+    /// The region's size in bytes.
+    pub(crate) fn bytes(&self) -> usize {
+        self.end - self.start
+    }
+}

@@ -1,0 +1,468 @@
+//! The flat C structs and the integer constants that stand for the kernel's enums, with checked
+//! conversions both ways.
+
+use tapsim_kernel::mc::{
+    LateralAmplitude, McConfig, Measures, Operation, Outcome, Progress, SettleRule, Tap,
+};
+use tapsim_kernel::measure::MeasureConfig;
+
+use crate::status::{tapsim_status, TAPSIM_ERR_UNKNOWN_ENUM};
+
+/// Alignment, in bytes, that the storage buffer given to `tapsim_mc_init` must have. Memory from
+/// `malloc`, or a `static`/stack array of `double` or `uint64_t`, has it.
+pub const TAPSIM_STORAGE_ALIGN: usize = 8;
+
+/// The value of `tapsim_mc_config.magic` set by `tapsim_mc_config_default()`. Changes whenever the
+/// struct's meaning changes, so a struct from another version is refused.
+pub const TAPSIM_MC_CONFIG_MAGIC: u32 = 0x5443_0001;
+
+/// Settle rule: converged when both the bulk solids fraction v and the mean center height stop
+/// changing (default).
+pub const TAPSIM_SETTLE_FRACTION_AND_HEIGHT: u32 = 0;
+/// Settle rule: the paper's rule to the letter, converged when v alone stops changing.
+pub const TAPSIM_SETTLE_FRACTION_ONLY: u32 = 1;
+
+/// λ-tap lateral perturbation amplitude `(λ − 1) d` for every particle (default).
+pub const TAPSIM_LATERAL_UNIFORM: u32 = 0;
+/// λ-tap lateral perturbation amplitude `(λ − 1) y_i`, growing with height.
+pub const TAPSIM_LATERAL_HEIGHT_PROPORTIONAL: u32 = 1;
+
+/// Tap kind: the paper's tap, lift the whole bed by γ d (`y ← y + γ`); amount = γ > 0, in d.
+pub const TAPSIM_TAP_LIFT: u32 = 0;
+/// Tap kind: dilation from the floor (`y ← λ y`) with random lateral perturbations; amount = λ > 1.
+pub const TAPSIM_TAP_DILATE: u32 = 1;
+
+/// Operation: none has run yet.
+pub const TAPSIM_OPERATION_NONE: u32 = 0;
+/// Operation: a pour.
+pub const TAPSIM_OPERATION_POUR: u32 = 1;
+/// Operation: a tap.
+pub const TAPSIM_OPERATION_TAP: u32 = 2;
+
+/// Outcome: the operation is still running.
+pub const TAPSIM_OUTCOME_RUNNING: u32 = 0;
+/// Outcome: v (and the mean height) stopped changing: the settle converged.
+pub const TAPSIM_OUTCOME_CONVERGED: u32 = 1;
+/// Outcome: the settle reached `max_trials` before converging (or was cancelled).
+pub const TAPSIM_OUTCOME_CAPPED: u32 = 2;
+/// Outcome: the step δ fell below `delta_min` before the settle converged.
+pub const TAPSIM_OUTCOME_FROZEN: u32 = 3;
+/// Outcome: the pour could not place every particle without overlap within its attempts.
+pub const TAPSIM_OUTCOME_PLACEMENT_FAILED: u32 = 4;
+
+/// Configuration of a Monte Carlo simulation. Lengths are in sphere diameters d, energies in m g d.
+///
+/// Always start from `tapsim_mc_config_default()` (the paper's bed: 3456 spheres in a 12 d × 12 d
+/// box) and change the fields you need: it sets `struct_size` and `magic`, without which the
+/// struct is refused (`TAPSIM_ERR_CONFIG_VERSION`). Fields marked 0/1 are flags: any other value
+/// is refused (`TAPSIM_ERR_UNKNOWN_ENUM`). Out-of-range values are refused with
+/// `TAPSIM_ERR_INVALID_CONFIG` (or `TAPSIM_ERR_BOX_TOO_SMALL`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct tapsim_mc_config {
+    /// `sizeof(tapsim_mc_config)`, set by `tapsim_mc_config_default()`. Do not change.
+    pub struct_size: usize,
+    /// `TAPSIM_MC_CONFIG_MAGIC`, set by `tapsim_mc_config_default()`. Do not change.
+    pub magic: u32,
+    /// Number of spheres N. Default 3456. Range 1 to 2^31.
+    pub particles: u32,
+    /// Periodic box side along x, in d. Default 12. At least 3 (cell list), at most 1e6.
+    pub box_x: f64,
+    /// Periodic box side along z, in d. Default 12. At least 3, at most 1e6.
+    pub box_z: f64,
+    /// Reduced inverse temperature β* = β m g d. Default INFINITY (no uphill move is ever
+    /// accepted). Any positive value, or INFINITY.
+    pub beta: f64,
+    /// Gravity in units of m g: 1 = on (default), 0 = off. Finite, ≥ 0.
+    pub gravity: f64,
+    /// Maximum trial displacement δ at the start of a pour, in d. Default 0.5. In (0, L/2].
+    pub delta_pour: f64,
+    /// δ at the start of every tap, in d. Default 0.1. In (0, L/2].
+    pub delta_tap: f64,
+    /// A settle whose δ falls below this (in d) before converging ends as frozen. Default 1e-6.
+    pub delta_min: f64,
+    /// Adaptation window in trial moves, stated for `reference_particles`. Default 10000. ≥ 1.
+    pub adapt_interval: u64,
+    /// Adaptation factor: δ ← factor·δ when fewer than half of a window's trials were accepted.
+    /// Default 0.995. In (0, 1].
+    pub adapt_factor: f64,
+    /// Trial moves between samples of v in a settle, stated for `reference_particles`.
+    /// Default 1000000. ≥ 1.
+    pub sample_interval: u64,
+    /// Trial cap of one settle: a settle reaching it ends as capped. Default 1e9. ≥ 1.
+    pub max_trials: u64,
+    /// A sample passes when |Δv| is below this. Default 0.001. > 0.
+    pub fraction_tolerance: f64,
+    /// ... and |Δȳ| (mean center height) is below this, in d (settle rule
+    /// `TAPSIM_SETTLE_FRACTION_AND_HEIGHT` only). Default 0.001. > 0.
+    pub height_tolerance: f64,
+    /// Packing fraction of the random placement that starts a pour. Default 0.25. In (0, 0.3].
+    pub pour_fraction: f64,
+    /// Height covered by the cell grid, in d; 0 = automatic (the pour's placement height + 2 d).
+    /// A tap that would lift the bed above it is refused (`TAPSIM_ERR_GRID_TOO_LOW`).
+    pub grid_height: f64,
+    /// Bulk slab of the measures: `[margin, H_s − margin]`, in d. Default 2. ≥ 0.
+    pub slab_margin: f64,
+    /// Two spheres touch when their distance is ≤ d (1 + ε): this is ε. Default 0.02. In [0, 1].
+    pub contact_tolerance: f64,
+    /// Seed of the random stream. Default 1.
+    pub seed: u64,
+    /// Stream of the seed: realization k of an ensemble uses stream k. Default 0.
+    pub stream: u64,
+    /// 0/1: whether δ adapts during a settle. Default 1. Switch off for equilibrium runs.
+    pub adapt: u32,
+    /// 0/1: scale both intervals by N / `reference_particles` (rounded, at least 1) so the protocol
+    /// means the same per particle at any N. Default 1.
+    pub scale_intervals: u32,
+    /// The N the intervals are stated for. Default 3456. ≥ 1.
+    pub reference_particles: u32,
+    /// Consecutive passing samples that end a settle. Default 2. ≥ 1.
+    pub passes: u32,
+    /// Placement attempts allowed per particle before a pour gives up. Default 1000. ≥ 1.
+    pub pour_attempts: u32,
+    /// Slots per cell; 0 = automatic (the most hard spheres a cell can hold). Else at least that,
+    /// at most 4096.
+    pub cell_capacity: u32,
+    /// Convergence rule: `TAPSIM_SETTLE_FRACTION_AND_HEIGHT` (default) or
+    /// `TAPSIM_SETTLE_FRACTION_ONLY`.
+    pub settle_rule: u32,
+    /// λ-tap lateral amplitude: `TAPSIM_LATERAL_UNIFORM` (default) or
+    /// `TAPSIM_LATERAL_HEIGHT_PROPORTIONAL`.
+    pub lateral_amplitude: u32,
+}
+
+/// An all-zero configuration: refused everywhere (struct_size 0). What a panic would return.
+pub(crate) const ZEROED_CONFIG: tapsim_mc_config = tapsim_mc_config {
+    struct_size: 0,
+    magic: 0,
+    particles: 0,
+    box_x: 0.0,
+    box_z: 0.0,
+    beta: 0.0,
+    gravity: 0.0,
+    delta_pour: 0.0,
+    delta_tap: 0.0,
+    delta_min: 0.0,
+    adapt_interval: 0,
+    adapt_factor: 0.0,
+    sample_interval: 0,
+    max_trials: 0,
+    fraction_tolerance: 0.0,
+    height_tolerance: 0.0,
+    pour_fraction: 0.0,
+    grid_height: 0.0,
+    slab_margin: 0.0,
+    contact_tolerance: 0.0,
+    seed: 0,
+    stream: 0,
+    adapt: 0,
+    scale_intervals: 0,
+    reference_particles: 0,
+    passes: 0,
+    pour_attempts: 0,
+    cell_capacity: 0,
+    settle_rule: 0,
+    lateral_amplitude: 0,
+};
+
+/// Progress of the current (or just finished) pour or tap.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct tapsim_mc_progress {
+    /// Work units (trial moves and placement attempts) this call used.
+    pub used: u64,
+    /// Trial moves of the settle so far.
+    pub trials: u64,
+    /// The latest sampled bulk solids fraction v (0 before the first sample).
+    pub fraction: f64,
+    /// Current maximum trial displacement δ, in d.
+    pub delta: f64,
+    /// `TAPSIM_OPERATION_*`: the operation.
+    pub operation: u32,
+    /// `TAPSIM_OUTCOME_*`: `TAPSIM_OUTCOME_RUNNING` until the operation ends.
+    pub outcome: u32,
+    /// Particles placed so far (a pour's placement stage; N once settling).
+    pub placed: u32,
+    /// Samples of v taken so far in the settle (the first at trial 0).
+    pub samples: u32,
+    /// 1 once the operation has ended (outcome is not `TAPSIM_OUTCOME_RUNNING`), else 0.
+    pub done: u32,
+}
+
+/// Measures of the bed plus the engine's own counters. Heights and lengths in d.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct tapsim_mc_measures {
+    /// Bed surface height H_s: mean over d × d floor columns of the highest sphere top.
+    pub surface_height: f64,
+    /// Bulk solids fraction v: sphere volume inside the bulk slab over the slab's volume (0 if the
+    /// bed is too shallow to have a slab).
+    pub bulk_fraction: f64,
+    /// Global solids fraction N (π d³/6) / (Lx Lz H_s).
+    pub global_fraction: f64,
+    /// Bottom of the bulk slab.
+    pub slab_bottom: f64,
+    /// Top of the bulk slab.
+    pub slab_top: f64,
+    /// Mean coordination number over the particles with centers in the slab.
+    pub coordination: f64,
+    /// Mean center height ȳ.
+    pub mean_height: f64,
+    /// Potential energy Σ m g y, in m g d.
+    pub potential_energy: f64,
+    /// Accepted over attempted trial moves in the current or last settle (0 before any).
+    pub acceptance: f64,
+    /// Current maximum trial displacement δ, in d.
+    pub delta: f64,
+    /// Trial moves since creation.
+    pub trials: u64,
+    /// Accepted trial moves since creation.
+    pub accepted: u64,
+    /// Taps begun since the last pour.
+    pub taps: u64,
+    /// Samples of v taken since creation.
+    pub samples: u64,
+    /// Trial moves of the current or last settle.
+    pub settle_trials: u64,
+    /// Number of particles measured (N).
+    pub particles: u32,
+    /// Number of particles with centers in the bulk slab.
+    pub slab_particles: u32,
+    /// Number of spheres touching the floor (gap ≤ ε d).
+    pub floor_contacts: u32,
+    /// `TAPSIM_OPERATION_*`: the last operation.
+    pub operation: u32,
+    /// `TAPSIM_OUTCOME_*`: how it ended (`TAPSIM_OUTCOME_RUNNING` while it runs).
+    pub outcome: u32,
+}
+
+/// Figures of a simulation that follow from its configuration, and its current state.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct tapsim_mc_info {
+    /// Box side along x, in d.
+    pub box_x: f64,
+    /// Box side along z, in d.
+    pub box_z: f64,
+    /// Height the cell grid covers, in d.
+    pub grid_height: f64,
+    /// Current maximum trial displacement δ, in d.
+    pub delta: f64,
+    /// Trial moves between adaptations of δ, after scaling with N.
+    pub adapt_every: u64,
+    /// Trial moves between samples of v, after scaling with N.
+    pub sample_every: u64,
+    /// Particle count N: `tapsim_mc_positions` needs room for 3 N doubles.
+    pub particles: u32,
+    /// Particles placed so far (N once poured or imported; 0 before).
+    pub placed: u32,
+    /// 1 while a pour or tap is in progress, else 0.
+    pub busy: u32,
+}
+
+fn flag(value: u32) -> Result<bool, tapsim_status> {
+    match value {
+        0 => Ok(false),
+        1 => Ok(true),
+        _ => Err(TAPSIM_ERR_UNKNOWN_ENUM),
+    }
+}
+
+impl tapsim_mc_config {
+    /// The C form of a kernel configuration, with `struct_size` and `magic` set.
+    pub(crate) fn from_kernel(c: &McConfig) -> Self {
+        tapsim_mc_config {
+            struct_size: core::mem::size_of::<tapsim_mc_config>(),
+            magic: TAPSIM_MC_CONFIG_MAGIC,
+            particles: c.particles,
+            box_x: c.box_x,
+            box_z: c.box_z,
+            beta: c.beta,
+            gravity: c.gravity,
+            delta_pour: c.delta_pour,
+            delta_tap: c.delta_tap,
+            delta_min: c.delta_min,
+            adapt_interval: c.adapt_interval,
+            adapt_factor: c.adapt_factor,
+            sample_interval: c.sample_interval,
+            max_trials: c.max_trials,
+            fraction_tolerance: c.fraction_tolerance,
+            height_tolerance: c.height_tolerance,
+            pour_fraction: c.pour_fraction,
+            grid_height: c.grid_height,
+            slab_margin: c.measure.slab_margin,
+            contact_tolerance: c.measure.contact_tolerance,
+            seed: c.seed,
+            stream: c.stream,
+            adapt: u32::from(c.adapt),
+            scale_intervals: u32::from(c.scale_intervals),
+            reference_particles: c.reference_particles,
+            passes: c.passes,
+            pour_attempts: c.pour_attempts,
+            cell_capacity: c.cell_capacity,
+            settle_rule: match c.rule {
+                SettleRule::FractionAndHeight => TAPSIM_SETTLE_FRACTION_AND_HEIGHT,
+                SettleRule::FractionOnly => TAPSIM_SETTLE_FRACTION_ONLY,
+            },
+            lateral_amplitude: match c.lateral_amplitude {
+                LateralAmplitude::Uniform => TAPSIM_LATERAL_UNIFORM,
+                LateralAmplitude::HeightProportional => TAPSIM_LATERAL_HEIGHT_PROPORTIONAL,
+            },
+        }
+    }
+
+    /// The kernel configuration; refused if a flag or enum value is unknown. (Ranges are the
+    /// kernel's to check.)
+    pub(crate) fn to_kernel(self) -> Result<McConfig, tapsim_status> {
+        Ok(McConfig {
+            particles: self.particles,
+            box_x: self.box_x,
+            box_z: self.box_z,
+            beta: self.beta,
+            gravity: self.gravity,
+            delta_pour: self.delta_pour,
+            delta_tap: self.delta_tap,
+            delta_min: self.delta_min,
+            adapt: flag(self.adapt)?,
+            adapt_interval: self.adapt_interval,
+            adapt_factor: self.adapt_factor,
+            sample_interval: self.sample_interval,
+            scale_intervals: flag(self.scale_intervals)?,
+            reference_particles: self.reference_particles,
+            rule: match self.settle_rule {
+                TAPSIM_SETTLE_FRACTION_AND_HEIGHT => SettleRule::FractionAndHeight,
+                TAPSIM_SETTLE_FRACTION_ONLY => SettleRule::FractionOnly,
+                _ => return Err(TAPSIM_ERR_UNKNOWN_ENUM),
+            },
+            fraction_tolerance: self.fraction_tolerance,
+            height_tolerance: self.height_tolerance,
+            passes: self.passes,
+            max_trials: self.max_trials,
+            pour_fraction: self.pour_fraction,
+            pour_attempts: self.pour_attempts,
+            lateral_amplitude: match self.lateral_amplitude {
+                TAPSIM_LATERAL_UNIFORM => LateralAmplitude::Uniform,
+                TAPSIM_LATERAL_HEIGHT_PROPORTIONAL => LateralAmplitude::HeightProportional,
+                _ => return Err(TAPSIM_ERR_UNKNOWN_ENUM),
+            },
+            grid_height: self.grid_height,
+            cell_capacity: self.cell_capacity,
+            measure: MeasureConfig {
+                slab_margin: self.slab_margin,
+                contact_tolerance: self.contact_tolerance,
+            },
+            seed: self.seed,
+            stream: self.stream,
+        })
+    }
+}
+
+/// The kernel tap for a C tap kind and amount.
+pub(crate) fn tap(kind: u32, amount: f64) -> Result<Tap, tapsim_status> {
+    match kind {
+        TAPSIM_TAP_LIFT => Ok(Tap::Lift { gamma: amount }),
+        TAPSIM_TAP_DILATE => Ok(Tap::Dilate { lambda: amount }),
+        _ => Err(TAPSIM_ERR_UNKNOWN_ENUM),
+    }
+}
+
+fn operation(o: Operation) -> u32 {
+    match o {
+        Operation::None => TAPSIM_OPERATION_NONE,
+        Operation::Pour => TAPSIM_OPERATION_POUR,
+        Operation::Tap => TAPSIM_OPERATION_TAP,
+    }
+}
+
+fn outcome(o: Outcome) -> u32 {
+    match o {
+        Outcome::Running => TAPSIM_OUTCOME_RUNNING,
+        Outcome::Converged => TAPSIM_OUTCOME_CONVERGED,
+        Outcome::Capped => TAPSIM_OUTCOME_CAPPED,
+        Outcome::Frozen => TAPSIM_OUTCOME_FROZEN,
+        Outcome::PlacementFailed => TAPSIM_OUTCOME_PLACEMENT_FAILED,
+    }
+}
+
+impl From<Progress> for tapsim_mc_progress {
+    fn from(p: Progress) -> Self {
+        tapsim_mc_progress {
+            used: p.used,
+            trials: p.trials,
+            fraction: p.fraction,
+            delta: p.delta,
+            operation: operation(p.operation),
+            outcome: outcome(p.outcome),
+            placed: p.placed,
+            samples: p.samples,
+            done: u32::from(p.done()),
+        }
+    }
+}
+
+impl From<Measures> for tapsim_mc_measures {
+    fn from(m: Measures) -> Self {
+        tapsim_mc_measures {
+            surface_height: m.bed.surface_height,
+            bulk_fraction: m.bed.bulk_fraction,
+            global_fraction: m.bed.global_fraction,
+            slab_bottom: m.bed.slab_bottom,
+            slab_top: m.bed.slab_top,
+            coordination: m.bed.coordination,
+            mean_height: m.bed.mean_height,
+            potential_energy: m.potential_energy,
+            acceptance: m.acceptance,
+            delta: m.delta,
+            trials: m.trials,
+            accepted: m.accepted,
+            taps: m.taps,
+            samples: m.samples,
+            settle_trials: m.settle_trials,
+            particles: m.bed.particles,
+            slab_particles: m.bed.slab_particles,
+            floor_contacts: m.bed.floor_contacts,
+            operation: operation(m.operation),
+            outcome: outcome(m.outcome),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn config_round_trips() {
+        let k = McConfig {
+            rule: SettleRule::FractionOnly,
+            lateral_amplitude: LateralAmplitude::HeightProportional,
+            adapt: false,
+            seed: 99,
+            ..McConfig::default()
+        };
+        assert_eq!(tapsim_mc_config::from_kernel(&k).to_kernel(), Ok(k));
+    }
+
+    #[test]
+    fn unknown_values_are_refused() {
+        let good = tapsim_mc_config::from_kernel(&McConfig::default());
+        for bad in [
+            tapsim_mc_config { adapt: 2, ..good },
+            tapsim_mc_config {
+                scale_intervals: u32::MAX,
+                ..good
+            },
+            tapsim_mc_config {
+                settle_rule: 2,
+                ..good
+            },
+            tapsim_mc_config {
+                lateral_amplitude: 7,
+                ..good
+            },
+        ] {
+            assert_eq!(bad.to_kernel(), Err(TAPSIM_ERR_UNKNOWN_ENUM));
+        }
+        assert_eq!(tap(2, 0.25), Err(TAPSIM_ERR_UNKNOWN_ENUM));
+    }
+}
