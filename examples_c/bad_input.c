@@ -1,0 +1,426 @@
+/* Every function with bad input: NULL, NaN, negative or zero sizes, too-small buffers, misaligned
+ * or aliased buffers, overlapping imported positions, unknown enum values, a stale or
+ * uninitialised config, a busy or empty simulation. Each must give its status, write no output,
+ * and leave the simulation's measures and positions exactly as they were.
+ *
+ * Output: one line per failed check on stderr, then
+ *   bad_input checks C failures F
+ */
+#include <math.h>
+#include <string.h>
+
+#include "example.h"
+
+#define N 300
+#define LEN (3 * N)
+
+static unsigned checks, failures;
+
+#define EXPECT(call, want)                                                                     \
+    do {                                                                                       \
+        tapsim_status got_ = (call);                                                           \
+        checks++;                                                                              \
+        if (got_ != (want)) {                                                                  \
+            failures++;                                                                        \
+            fprintf(stderr, "%s:%d: %s gave %u (%s), want %s\n", __FILE__, __LINE__, #call,    \
+                    (unsigned)got_, tapsim_status_str(got_), #want);                          \
+        }                                                                                      \
+    } while (0)
+
+#define CHECK(cond)                                                                            \
+    do {                                                                                       \
+        checks++;                                                                              \
+        if (!(cond)) {                                                                         \
+            failures++;                                                                        \
+            fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond);           \
+        }                                                                                      \
+    } while (0)
+
+/* What must not change when a call is refused. */
+typedef struct {
+    tapsim_mc_measures measures;
+    tapsim_mc_info info;
+    double positions[LEN];
+    size_t written;
+} state;
+
+static void snapshot(tapsim_mc *sim, state *s)
+{
+    memset(s, 0, sizeof *s);
+    TRY(tapsim_mc_measure(sim, &s->measures));
+    TRY(tapsim_mc_get_info(sim, &s->info));
+    TRY(tapsim_mc_positions(sim, s->positions, LEN, &s->written));
+}
+
+static int same_bits(const double *a, const double *b, size_t n)
+{
+    return memcmp(a, b, n * sizeof *a) == 0;
+}
+
+static int same_state(const state *a, const state *b)
+{
+    const tapsim_mc_measures *x = &a->measures, *y = &b->measures;
+    return a->written == b->written && same_bits(a->positions, b->positions, LEN) &&
+           same_bits(&x->bulk_fraction, &y->bulk_fraction, 1) &&
+           same_bits(&x->surface_height, &y->surface_height, 1) &&
+           same_bits(&x->coordination, &y->coordination, 1) &&
+           same_bits(&x->potential_energy, &y->potential_energy, 1) &&
+           same_bits(&x->delta, &y->delta, 1) && x->trials == y->trials &&
+           x->accepted == y->accepted && x->taps == y->taps && x->samples == y->samples &&
+           x->operation == y->operation && x->outcome == y->outcome &&
+           a->info.busy == b->info.busy && a->info.placed == b->info.placed &&
+           same_bits(&a->info.delta, &b->info.delta, 1);
+}
+
+/* The simulation is as `before`. */
+#define UNCHANGED(sim, before)                                                                 \
+    do {                                                                                       \
+        state now_;                                                                            \
+        snapshot((sim), &now_);                                                                \
+        CHECK(same_state((before), &now_));                                                    \
+    } while (0)
+
+static tapsim_mc_config small_config(void)
+{
+    tapsim_mc_config c = tapsim_mc_config_default();
+    c.particles = N;
+    c.box_x = 5.0;
+    c.box_z = 5.0;
+    return c;
+}
+
+static void statuses(void)
+{
+    static const tapsim_status known[] = {
+        TAPSIM_OK, TAPSIM_ERR_NULL, TAPSIM_ERR_MISALIGNED, TAPSIM_ERR_CONFIG_VERSION,
+        TAPSIM_ERR_UNKNOWN_ENUM, TAPSIM_ERR_PANIC, TAPSIM_ERR_POISONED, TAPSIM_ERR_BAD_HANDLE,
+        TAPSIM_ERR_NOT_OWNED, TAPSIM_ERR_OUT_OF_MEMORY, TAPSIM_ERR_ALIASED,
+        TAPSIM_ERR_INVALID_CONFIG, TAPSIM_ERR_BOX_TOO_SMALL, TAPSIM_ERR_STORAGE_TOO_SMALL,
+        TAPSIM_ERR_CAPACITY, TAPSIM_ERR_OVERLAP, TAPSIM_ERR_OUTSIDE_BOX, TAPSIM_ERR_NOT_FINITE,
+        TAPSIM_ERR_WRONG_LENGTH, TAPSIM_ERR_BUFFER_TOO_SMALL, TAPSIM_ERR_INVALID_ARGUMENT,
+        TAPSIM_ERR_BUSY, TAPSIM_ERR_IDLE, TAPSIM_ERR_EMPTY, TAPSIM_ERR_GRID_TOO_LOW};
+    const char *unknown = tapsim_status_str(999);
+    size_t i, j;
+    CHECK(unknown != NULL && strcmp(unknown, "unknown tapsim status") == 0);
+    CHECK(tapsim_status_str(UINT32_MAX) != NULL);
+    for (i = 0; i < sizeof known / sizeof known[0]; i++) {
+        const char *s = tapsim_status_str(known[i]);
+        CHECK(s != NULL && strcmp(s, unknown) != 0);
+        for (j = 0; j < i; j++) {
+            CHECK(known[i] != known[j] && strcmp(s, tapsim_status_str(known[j])) != 0);
+        }
+    }
+    CHECK(TAPSIM_OK == 0);
+}
+
+static void configs(void)
+{
+    tapsim_mc_config c, junk;
+    size_t size = 12345;
+
+    c = small_config();
+    EXPECT(tapsim_mc_storage_size(NULL, &size), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_storage_size(&c, NULL), TAPSIM_ERR_NULL);
+    /* Uninitialised, zeroed, stale (wrong size) and foreign (wrong magic) structs. */
+    memset(&junk, 0xA5, sizeof junk);
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_CONFIG_VERSION);
+    memset(&junk, 0, sizeof junk);
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_CONFIG_VERSION);
+    junk = c;
+    junk.struct_size -= 8;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_CONFIG_VERSION);
+    junk = c;
+    junk.magic ^= 1;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_CONFIG_VERSION);
+    /* Unknown enum and flag values. */
+    junk = c;
+    junk.settle_rule = 2;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_UNKNOWN_ENUM);
+    junk = c;
+    junk.lateral_amplitude = 99;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_UNKNOWN_ENUM);
+    junk = c;
+    junk.adapt = 2;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_UNKNOWN_ENUM);
+    junk = c;
+    junk.scale_intervals = UINT32_MAX;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_UNKNOWN_ENUM);
+    /* Out-of-range fields: zero, negative, NaN, infinite. */
+    junk = c;
+    junk.particles = 0;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_INVALID_CONFIG);
+    junk = c;
+    junk.box_x = NAN;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_INVALID_CONFIG);
+    junk = c;
+    junk.box_z = -5.0;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_INVALID_CONFIG);
+    junk = c;
+    junk.box_x = INFINITY;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_INVALID_CONFIG);
+    junk = c;
+    junk.box_x = 2.0;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_BOX_TOO_SMALL);
+    junk = c;
+    junk.beta = 0.0;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_INVALID_CONFIG);
+    junk = c;
+    junk.beta = NAN;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_INVALID_CONFIG);
+    junk = c;
+    junk.delta_pour = -0.1;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_INVALID_CONFIG);
+    junk = c;
+    junk.adapt_factor = 1.5;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_INVALID_CONFIG);
+    junk = c;
+    junk.sample_interval = 0;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_INVALID_CONFIG);
+    junk = c;
+    junk.pour_fraction = 0.5;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_INVALID_CONFIG);
+    junk = c;
+    junk.contact_tolerance = NAN;
+    EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_INVALID_CONFIG);
+    CHECK(size == 12345); /* no refused call wrote its output */
+    EXPECT(tapsim_mc_storage_size(&c, &size), TAPSIM_OK);
+    CHECK(size > 0 && size != 12345);
+}
+
+static void creation(void)
+{
+    tapsim_mc_config c = small_config(), junk;
+    tapsim_mc *const sentinel = (tapsim_mc *)&checks;
+    tapsim_mc *sim = sentinel;
+    size_t need = 0;
+    double *buffer;
+    uint64_t zeros[64];
+
+    TRY(tapsim_mc_storage_size(&c, &need));
+    buffer = malloc(need + 64);
+    if (buffer == NULL) {
+        exit(1);
+    }
+    memset(&junk, 0xA5, sizeof junk);
+    EXPECT(tapsim_mc_init(NULL, need, &c, &sim), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_init(buffer, need, NULL, &sim), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_init(buffer, need, &c, NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_init(buffer, need, &junk, &sim), TAPSIM_ERR_CONFIG_VERSION);
+    EXPECT(tapsim_mc_init((char *)buffer + 4, need, &c, &sim), TAPSIM_ERR_MISALIGNED);
+    EXPECT(tapsim_mc_init(buffer, 0, &c, &sim), TAPSIM_ERR_STORAGE_TOO_SMALL);
+    EXPECT(tapsim_mc_init(buffer, need - 1, &c, &sim), TAPSIM_ERR_STORAGE_TOO_SMALL);
+    /* The handle's own output may not lie inside the buffer it lives in. */
+    EXPECT(tapsim_mc_init(buffer, need, &c, (tapsim_mc **)(void *)(buffer + 16)),
+           TAPSIM_ERR_ALIASED);
+    EXPECT(tapsim_mc_create(NULL, &sim), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_create(&c, NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_create(&junk, &sim), TAPSIM_ERR_CONFIG_VERSION);
+    CHECK(sim == sentinel);
+
+    /* A handle that was never initialised, and destroy on caller memory. */
+    memset(zeros, 0, sizeof zeros);
+    EXPECT(tapsim_mc_pour((tapsim_mc *)(void *)zeros, NULL), TAPSIM_ERR_BAD_HANDLE);
+    EXPECT(tapsim_mc_destroy((tapsim_mc *)(void *)zeros), TAPSIM_ERR_BAD_HANDLE);
+    EXPECT(tapsim_mc_destroy(NULL), TAPSIM_OK);
+    EXPECT(tapsim_mc_init(buffer, need + 64, &c, &sim), TAPSIM_OK);
+    CHECK(sim != sentinel && sim != NULL);
+    EXPECT(tapsim_mc_destroy(sim), TAPSIM_ERR_NOT_OWNED);
+    EXPECT(tapsim_mc_pour(sim, NULL), TAPSIM_OK);
+    free(buffer);
+}
+
+static void null_handles(void)
+{
+    tapsim_mc_progress p;
+    tapsim_mc_measures m;
+    tapsim_mc_info info;
+    tapsim_mc_config c;
+    double out[8];
+    size_t n;
+    EXPECT(tapsim_mc_begin_pour(NULL, &p), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_begin_tap(NULL, TAPSIM_TAP_LIFT, 0.25, &p), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_advance(NULL, 100, &p), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_cancel(NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_pour(NULL, &p), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_tap(NULL, TAPSIM_TAP_LIFT, 0.25, &p), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_measure(NULL, &m), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_profile_len(NULL, 0.1, &n), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_profile(NULL, 0.1, out, 8, &n), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_positions(NULL, out, 8, &n), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_set_positions(NULL, out, 8), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_get_info(NULL, &info), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_get_config(NULL, &c), TAPSIM_ERR_NULL);
+}
+
+/* A simulation with no bed yet, and one busy with a pour. */
+static void empty_and_busy(void)
+{
+    tapsim_mc_config c = small_config();
+    tapsim_mc *sim = NULL;
+    tapsim_mc_progress p;
+    tapsim_mc_measures m;
+    tapsim_mc_info info;
+    static double pos[LEN];
+    size_t n = 777;
+
+    TRY(tapsim_mc_create(&c, &sim));
+    EXPECT(tapsim_mc_measure(sim, &m), TAPSIM_ERR_EMPTY);
+    EXPECT(tapsim_mc_begin_tap(sim, TAPSIM_TAP_LIFT, 0.25, &p), TAPSIM_ERR_EMPTY);
+    EXPECT(tapsim_mc_tap(sim, TAPSIM_TAP_LIFT, 0.25, &p), TAPSIM_ERR_EMPTY);
+    EXPECT(tapsim_mc_advance(sim, 100, &p), TAPSIM_ERR_IDLE);
+    EXPECT(tapsim_mc_profile_len(sim, 0.1, &n), TAPSIM_ERR_EMPTY);
+    CHECK(n == 777);
+    EXPECT(tapsim_mc_positions(sim, pos, LEN, &n), TAPSIM_OK);
+    CHECK(n == 0);
+
+    EXPECT(tapsim_mc_begin_pour(sim, &p), TAPSIM_OK);
+    CHECK(p.done == 0 && p.operation == TAPSIM_OPERATION_POUR);
+    EXPECT(tapsim_mc_advance(sim, 10, &p), TAPSIM_OK);
+    CHECK(p.used == 10 && p.placed == 10 && p.done == 0);
+    EXPECT(tapsim_mc_begin_pour(sim, &p), TAPSIM_ERR_BUSY);
+    EXPECT(tapsim_mc_pour(sim, &p), TAPSIM_ERR_BUSY);
+    EXPECT(tapsim_mc_begin_tap(sim, TAPSIM_TAP_LIFT, 0.25, &p), TAPSIM_ERR_BUSY);
+    EXPECT(tapsim_mc_set_positions(sim, pos, LEN), TAPSIM_ERR_BUSY);
+    EXPECT(tapsim_mc_measure(sim, &m), TAPSIM_ERR_EMPTY);
+    EXPECT(tapsim_mc_get_info(sim, &info), TAPSIM_OK);
+    CHECK(info.busy == 1 && info.placed == 10 && info.particles == N);
+    EXPECT(tapsim_mc_cancel(sim), TAPSIM_OK);
+    EXPECT(tapsim_mc_advance(sim, 10, &p), TAPSIM_ERR_IDLE);
+    EXPECT(tapsim_mc_get_info(sim, &info), TAPSIM_OK);
+    CHECK(info.busy == 0);
+    TRY(tapsim_mc_destroy(sim));
+}
+
+/* Refusals on a poured bed: each leaves it exactly as it was. */
+static void refusals(tapsim_mc *sim)
+{
+    static state before;
+    static double pos[LEN], out[LEN + 3];
+    tapsim_mc_progress p, p_keep;
+    tapsim_mc_measures m;
+    tapsim_mc_info info;
+    size_t n = 4242, bins = 0, k;
+    double saved;
+    unsigned char bytes[64];
+
+    snapshot(sim, &before);
+    CHECK(before.written == LEN);
+    memcpy(pos, before.positions, sizeof pos);
+    memset(&p, 0x5A, sizeof p);
+    p_keep = p;
+
+    /* Taps: unknown kind; zero, negative, NaN, infinite, too-large amounts. */
+    EXPECT(tapsim_mc_begin_tap(sim, 2, 0.25, &p), TAPSIM_ERR_UNKNOWN_ENUM);
+    EXPECT(tapsim_mc_tap(sim, UINT32_MAX, 0.25, &p), TAPSIM_ERR_UNKNOWN_ENUM);
+    EXPECT(tapsim_mc_begin_tap(sim, TAPSIM_TAP_LIFT, 0.0, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_begin_tap(sim, TAPSIM_TAP_LIFT, -0.25, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_begin_tap(sim, TAPSIM_TAP_LIFT, NAN, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_tap(sim, TAPSIM_TAP_LIFT, INFINITY, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_tap(sim, TAPSIM_TAP_DILATE, 1.0, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_tap(sim, TAPSIM_TAP_DILATE, 0.5, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_tap(sim, TAPSIM_TAP_LIFT, 1000.0, &p), TAPSIM_ERR_GRID_TOO_LOW);
+    EXPECT(tapsim_mc_tap(sim, TAPSIM_TAP_DILATE, 50.0, &p), TAPSIM_ERR_GRID_TOO_LOW);
+    EXPECT(tapsim_mc_advance(sim, 0, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_advance(sim, 100, &p), TAPSIM_ERR_IDLE);
+    CHECK(memcmp(&p, &p_keep, sizeof p) == 0);
+    UNCHANGED(sim, &before);
+
+    /* Outputs: NULL, inside the simulation's own storage. */
+    EXPECT(tapsim_mc_measure(sim, NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_get_info(sim, NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_get_config(sim, NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_measure(sim, (tapsim_mc_measures *)(void *)sim), TAPSIM_ERR_ALIASED);
+    EXPECT(tapsim_mc_get_info(sim, (tapsim_mc_info *)(void *)sim), TAPSIM_ERR_ALIASED);
+    EXPECT(tapsim_mc_begin_pour(sim, (tapsim_mc_progress *)(void *)sim), TAPSIM_ERR_ALIASED);
+    UNCHANGED(sim, &before);
+
+    /* Profile: bad bin widths, NULL, zero and too-small lengths, misaligned buffer. */
+    EXPECT(tapsim_mc_profile_len(sim, 0.05, &bins), TAPSIM_OK);
+    CHECK(bins > 1 && bins < LEN);
+    for (k = 0; k < LEN + 3; k++) {
+        out[k] = -7.0;
+    }
+    EXPECT(tapsim_mc_profile(sim, 0.0, out, LEN, &n), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_profile(sim, -0.05, out, LEN, &n), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_profile(sim, NAN, out, LEN, &n), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_profile(sim, INFINITY, out, LEN, &n), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_profile(sim, 1e-300, out, LEN, &n), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_profile_len(sim, -1.0, &n), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_profile_len(sim, 0.05, NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_profile(sim, 0.05, NULL, LEN, &n), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_profile(sim, 0.05, out, LEN, NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_profile(sim, 0.05, out, 0, &n), TAPSIM_ERR_BUFFER_TOO_SMALL);
+    EXPECT(tapsim_mc_profile(sim, 0.05, out, bins - 1, &n), TAPSIM_ERR_BUFFER_TOO_SMALL);
+    EXPECT(tapsim_mc_profile(sim, 0.05, (double *)(void *)(bytes + 1), 4, &n),
+           TAPSIM_ERR_MISALIGNED);
+    for (k = 0; k < LEN + 3; k++) {
+        CHECK(out[k] == -7.0);
+    }
+    CHECK(n == 4242);
+
+    /* Positions out: NULL, too small. */
+    EXPECT(tapsim_mc_positions(sim, NULL, LEN, &n), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_positions(sim, out, LEN, NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_positions(sim, out, 0, &n), TAPSIM_ERR_BUFFER_TOO_SMALL);
+    EXPECT(tapsim_mc_positions(sim, out, LEN - 1, &n), TAPSIM_ERR_BUFFER_TOO_SMALL);
+    CHECK(out[0] == -7.0 && out[LEN - 2] == -7.0 && n == 4242);
+    UNCHANGED(sim, &before);
+
+    /* Positions in: NULL, wrong lengths, NaN, outside the box, overlapping spheres. */
+    EXPECT(tapsim_mc_set_positions(sim, NULL, LEN), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_set_positions(sim, pos, 0), TAPSIM_ERR_WRONG_LENGTH);
+    EXPECT(tapsim_mc_set_positions(sim, pos, LEN - 1), TAPSIM_ERR_WRONG_LENGTH);
+    EXPECT(tapsim_mc_set_positions(sim, pos, LEN - 3), TAPSIM_ERR_WRONG_LENGTH);
+    EXPECT(tapsim_mc_set_positions(sim, out, LEN + 3), TAPSIM_ERR_WRONG_LENGTH);
+    EXPECT(tapsim_mc_set_positions(sim, (const double *)(const void *)sim, LEN),
+           TAPSIM_ERR_ALIASED);
+    saved = pos[4];
+    pos[4] = NAN;
+    EXPECT(tapsim_mc_set_positions(sim, pos, LEN), TAPSIM_ERR_NOT_FINITE);
+    pos[4] = INFINITY;
+    EXPECT(tapsim_mc_set_positions(sim, pos, LEN), TAPSIM_ERR_NOT_FINITE);
+    pos[4] = 0.2; /* y of sphere 1 below the floor (y < d/2) */
+    EXPECT(tapsim_mc_set_positions(sim, pos, LEN), TAPSIM_ERR_OUTSIDE_BOX);
+    pos[4] = saved;
+    saved = pos[3];
+    pos[3] = -0.5; /* x of sphere 1 outside [0, box_x) */
+    EXPECT(tapsim_mc_set_positions(sim, pos, LEN), TAPSIM_ERR_OUTSIDE_BOX);
+    pos[3] = 5.0;
+    EXPECT(tapsim_mc_set_positions(sim, pos, LEN), TAPSIM_ERR_OUTSIDE_BOX);
+    pos[3] = saved;
+    /* Sphere 1 a quarter diameter from sphere 0. */
+    memcpy(&pos[3], &pos[0], 3 * sizeof pos[0]);
+    pos[4] += 0.25;
+    EXPECT(tapsim_mc_set_positions(sim, pos, LEN), TAPSIM_ERR_OVERLAP);
+    memcpy(pos, before.positions, sizeof pos);
+    UNCHANGED(sim, &before);
+
+    /* The same bed imported back is accepted, and the state's measures stay the same. */
+    EXPECT(tapsim_mc_set_positions(sim, pos, LEN), TAPSIM_OK);
+    EXPECT(tapsim_mc_measure(sim, &m), TAPSIM_OK);
+    CHECK(same_bits(&m.bulk_fraction, &before.measures.bulk_fraction, 1));
+    EXPECT(tapsim_mc_get_info(sim, &info), TAPSIM_OK);
+    CHECK(info.particles == N && info.placed == N && info.busy == 0);
+    /* Still works after all of that. */
+    EXPECT(tapsim_mc_tap(sim, TAPSIM_TAP_LIFT, 0.25, &p), TAPSIM_OK);
+    CHECK(p.done == 1 && p.outcome == TAPSIM_OUTCOME_CONVERGED);
+}
+
+int main(void)
+{
+    tapsim_mc_config c = small_config();
+    tapsim_mc *sim = NULL;
+
+    check_version();
+    statuses();
+    configs();
+    creation();
+    null_handles();
+    empty_and_busy();
+    TRY(tapsim_mc_create(&c, &sim));
+    TRY(tapsim_mc_pour(sim, NULL));
+    refusals(sim);
+    TRY(tapsim_mc_destroy(sim));
+    printf("bad_input checks %u failures %u\n", checks, failures);
+    return failures == 0 ? 0 : 1;
+}

@@ -1,0 +1,257 @@
+//! The C examples in examples_c/, compiled against libtapsim.a with
+//! `-std=c99 -Wall -Wextra -Wpedantic -Werror`, run on small beds, and their output checked.
+//!
+//! libtapsim.a is built here by `cargo build -p tapsim-capi` with this test's own profile and
+//! target directory (a dependency of the root package would build only the rlib).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use tapsim_kernel::mc::{McConfig, Tap};
+
+const C_FLAGS: &[&str] = &[
+    "-std=c99",
+    "-Wall",
+    "-Wextra",
+    "-Wpedantic",
+    "-Werror",
+    "-O2",
+    "-g",
+];
+const LINK_FLAGS: &[&str] = &["-lpthread", "-ldl", "-lm"];
+const WRAP_HEAP: &str = "-Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=free,\
+                         --wrap=posix_memalign,--wrap=aligned_alloc";
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The profile directory this test binary was built in (`<target>/<profile>/deps/<test>`).
+fn profile_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("current_exe");
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("test binary lives in <target>/<profile>/deps")
+        .to_path_buf()
+}
+
+/// Builds libtapsim.a and libtapsim.so once, with this test's profile; returns their directory.
+fn library_dir() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = profile_dir();
+        let target = dir.parent().expect("target dir");
+        let profile = match dir.file_name().and_then(|n| n.to_str()) {
+            Some("debug") => "dev".to_string(),
+            Some(other) => other.to_string(),
+            None => panic!("no profile directory name in {}", dir.display()),
+        };
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let status = Command::new(cargo)
+            .args([
+                "build",
+                "--quiet",
+                "-p",
+                "tapsim-capi",
+                "--profile",
+                &profile,
+            ])
+            .arg("--target-dir")
+            .arg(target)
+            .current_dir(root())
+            .status()
+            .expect("run cargo build -p tapsim-capi");
+        assert!(status.success(), "cargo build -p tapsim-capi failed");
+        assert!(
+            dir.join("libtapsim.a").exists(),
+            "no libtapsim.a in {}",
+            dir.display()
+        );
+        dir
+    })
+}
+
+/// Compiles examples_c/`name`.c (statically, or against the shared library) into the target dir.
+fn compile(name: &str, shared: bool, extra: &[&str]) -> PathBuf {
+    let lib = library_dir();
+    let out_dir = profile_dir().join("c-examples");
+    std::fs::create_dir_all(&out_dir).expect("create c-examples dir");
+    let exe = out_dir.join(if shared {
+        format!("{name}-shared")
+    } else {
+        name.to_string()
+    });
+    let mut gcc = Command::new("gcc");
+    gcc.args(C_FLAGS)
+        .arg(format!("-I{}", root().join("include").display()))
+        .arg(root().join("examples_c").join(format!("{name}.c")));
+    if shared {
+        gcc.arg(format!("-L{}", lib.display()))
+            .arg("-ltapsim")
+            .arg(format!("-Wl,-rpath,{}", lib.display()));
+    } else {
+        gcc.arg(lib.join("libtapsim.a"));
+    }
+    let out = gcc
+        .args(extra)
+        .args(LINK_FLAGS)
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .expect("run gcc");
+    assert!(
+        out.status.success(),
+        "gcc rejects examples_c/{name}.c:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    exe
+}
+
+/// Runs `exe` with `args`; returns stdout, failing on a non-zero exit.
+fn run(exe: &Path, args: &[&str]) -> String {
+    let out = Command::new(exe).args(args).output().expect("run example");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{} {args:?} exited with {}:\nstdout:\n{stdout}\nstderr:\n{}",
+        exe.display(),
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+/// The value after `key` in a line of `key value` pairs.
+fn field<'a>(line: &'a str, key: &str) -> &'a str {
+    let words: Vec<&str> = line.split_whitespace().collect();
+    words
+        .iter()
+        .position(|w| *w == key)
+        .and_then(|i| words.get(i + 1))
+        .unwrap_or_else(|| panic!("no {key} in {line:?}"))
+}
+
+fn lines_starting<'a>(out: &'a str, word: &str) -> Vec<&'a str> {
+    out.lines()
+        .filter(|l| l.split_whitespace().next() == Some(word))
+        .collect()
+}
+
+/// The same pour and taps through the Rust kernel, for comparison with the C run.
+fn rust_run(particles: u32, taps: u32) -> Vec<(u64, String)> {
+    let side = 12.0 * (f64::from(particles) / 3456.0).sqrt();
+    let config = McConfig {
+        particles,
+        box_x: side,
+        box_z: side,
+        ..McConfig::default()
+    };
+    let mut mc = tapsim_suite::new_mc(&config).expect("new_mc");
+    let mut rows = Vec::new();
+    let p = mc.pour().expect("pour");
+    rows.push((
+        p.trials,
+        format!("{:.4}", mc.measure().unwrap().bed.bulk_fraction),
+    ));
+    for _ in 0..taps {
+        let p = mc.tap(Tap::Lift { gamma: 0.25 }).expect("tap");
+        rows.push((
+            p.trials,
+            format!("{:.4}", mc.measure().unwrap().bed.bulk_fraction),
+        ));
+    }
+    rows
+}
+
+fn check_pour_and_tap(out: &str, particles: u32, taps: u32) {
+    let version = lines_starting(out, "tapsim");
+    assert_eq!(version, [format!("tapsim {}", env!("CARGO_PKG_VERSION"))]);
+    let pour = lines_starting(out, "pour");
+    assert_eq!(pour.len(), 1, "{out}");
+    let tap_lines = lines_starting(out, "tap");
+    assert_eq!(tap_lines.len(), taps as usize, "{out}");
+    let mut c_rows = vec![(
+        field(pour[0], "trials").parse::<u64>().unwrap(),
+        field(pour[0], "v").to_string(),
+    )];
+    for (k, line) in tap_lines.iter().enumerate() {
+        assert_eq!(field(line, "tap"), (k + 1).to_string(), "{line}");
+        assert_eq!(field(line, "outcome"), "converged", "{line}");
+        let v: f64 = field(line, "v").parse().unwrap();
+        // A random loose packing: between random loose (≈0.55) and close (≈0.64) packing.
+        assert!((0.53..0.65).contains(&v), "v = {v} in {line}");
+        c_rows.push((
+            field(line, "trials").parse().unwrap(),
+            field(line, "v").to_string(),
+        ));
+    }
+    assert_eq!(field(pour[0], "outcome"), "converged", "{out}");
+    assert!(out.contains(&format!("done taps {taps} ")), "{out}");
+    // Determinism through C: the same run through the Rust API takes the same trials and v.
+    assert_eq!(c_rows, rust_run(particles, taps));
+}
+
+#[test]
+fn pour_and_tap_small_bed() {
+    let exe = compile("pour_and_tap", false, &[]);
+    let out = run(&exe, &["400", "3"]);
+    check_pour_and_tap(&out, 400, 3);
+}
+
+#[test]
+fn pour_and_tap_links_against_the_shared_library() {
+    let exe = compile("pour_and_tap", true, &[]);
+    let out = run(&exe, &["300", "1"]);
+    check_pour_and_tap(&out, 300, 1);
+}
+
+#[test]
+fn static_storage_never_touches_the_heap() {
+    let exe = compile("static_storage", false, &[WRAP_HEAP]);
+    let out = run(&exe, &[]);
+    assert!(out.contains("heap allocations 0 frees 0"), "{out}");
+    let need: usize = field(lines_starting(&out, "storage")[0], "need")
+        .parse()
+        .unwrap();
+    assert!(need > 0, "{out}");
+    assert_eq!(lines_starting(&out, "tap").len(), 2, "{out}");
+    let sum: f64 = field(lines_starting(&out, "profile")[0], "sum")
+        .parse()
+        .unwrap();
+    assert!((sum - 1.0).abs() < 1e-6, "profile sums to {sum}");
+    assert!(out.contains("positions written 900"), "{out}");
+}
+
+#[test]
+fn stepping_equals_blocking() {
+    let exe = compile("stepping", false, &[]);
+    for budget in ["1", "997"] {
+        // Budget 1 only on a tiny bed: each slice is one call.
+        let particles = if budget == "1" { "40" } else { "300" };
+        let out = run(&exe, &[particles, budget]);
+        assert!(
+            out.contains("identical positions 1 measures 1 progress 1"),
+            "{out}"
+        );
+        let slices: u64 = field(lines_starting(&out, "tap")[0], "slices")
+            .parse()
+            .unwrap();
+        let trials: u64 = field(lines_starting(&out, "tap")[0], "trials")
+            .parse()
+            .unwrap();
+        let budget: u64 = budget.parse().unwrap();
+        assert!(slices >= trials / budget, "{out}");
+    }
+}
+
+#[test]
+fn bad_input_is_refused_and_changes_nothing() {
+    let exe = compile("bad_input", false, &[]);
+    let out = run(&exe, &[]);
+    let line = lines_starting(&out, "bad_input");
+    assert_eq!(line.len(), 1, "{out}");
+    assert_eq!(field(line[0], "failures"), "0", "{out}");
+    let checks: u32 = field(line[0], "checks").parse().unwrap();
+    assert!(checks > 300, "only {checks} checks ran");
+}
