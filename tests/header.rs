@@ -173,6 +173,8 @@ fn unsafe_lives_only_in_capi_and_pointer_casts_only_in_ptr() {
             continue;
         }
         let text = std::fs::read_to_string(&path).expect("read");
+        // Unit tests may cast freely: they play the C host.
+        let text = text.split("\nmod tests {").next().unwrap_or_default();
         for pattern in [
             ".cast::<",
             ".cast()",

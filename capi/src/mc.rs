@@ -562,3 +562,105 @@ pub unsafe extern "C" fn tapsim_mc_get_config(
         Ok(())
     })
 }
+
+#[cfg(all(test, feature = "std"))]
+mod tests {
+    use super::*;
+    use core::ptr::null_mut;
+
+    fn small() -> tapsim_mc_config {
+        tapsim_mc_config::from_kernel(&McConfig {
+            particles: 60,
+            box_x: 4.0,
+            box_z: 4.0,
+            ..McConfig::default()
+        })
+    }
+
+    /// An exported-style body that panics, standing in for a bug in the kernel.
+    unsafe fn buggy_call(sim: *mut tapsim_mc) -> tapsim_status {
+        ffi_boundary!(sim = sim, |handle| {
+            if !handle.poisoned {
+                panic!("a bug");
+            }
+            Ok(())
+        })
+    }
+
+    #[test]
+    fn a_panic_is_caught_and_poisons_only_its_simulation() {
+        let config = small();
+        let (mut sim, mut other) = (null_mut(), null_mut());
+        unsafe {
+            assert_eq!(tapsim_mc_create(&config, &mut sim), TAPSIM_OK);
+            assert_eq!(tapsim_mc_create(&config, &mut other), TAPSIM_OK);
+            assert_eq!(tapsim_mc_pour(sim, null_mut()), TAPSIM_OK);
+            assert_eq!(buggy_call(sim), TAPSIM_ERR_PANIC);
+            let mut info = core::mem::MaybeUninit::<tapsim_mc_info>::uninit();
+            assert_eq!(
+                tapsim_mc_get_info(sim, info.as_mut_ptr()),
+                TAPSIM_ERR_POISONED
+            );
+            assert_eq!(tapsim_mc_pour(sim, null_mut()), TAPSIM_ERR_POISONED);
+            assert_eq!(buggy_call(sim), TAPSIM_ERR_POISONED);
+            // The other simulation is untouched, and a poisoned one can still be freed.
+            assert_eq!(tapsim_mc_pour(other, null_mut()), TAPSIM_OK);
+            assert_eq!(tapsim_mc_destroy(sim), TAPSIM_OK);
+            assert_eq!(tapsim_mc_destroy(other), TAPSIM_OK);
+        }
+    }
+
+    #[test]
+    fn a_panic_in_a_plain_body_is_caught() {
+        let status = ffi_boundary!({
+            if TAPSIM_OK == 0 {
+                panic!("a bug");
+            }
+            Ok(())
+        });
+        assert_eq!(status, TAPSIM_ERR_PANIC);
+    }
+
+    #[test]
+    fn any_buffer_aligned_for_doubles_works() {
+        let config = small();
+        let mut need = 0;
+        assert_eq!(
+            unsafe { tapsim_mc_storage_size(&config, &mut need) },
+            TAPSIM_OK
+        );
+        let mut buffer = vec![0u64; need / 8 + 2];
+        let mut results = Vec::new();
+        for offset in [0usize, 1] {
+            // Offsets of 0 and 8 bytes: one of them is not 16-aligned, which the handle needs.
+            let start = buffer[offset..].as_mut_ptr().cast::<c_void>();
+            let mut sim = null_mut();
+            let mut m = core::mem::MaybeUninit::<tapsim_mc_measures>::uninit();
+            unsafe {
+                assert_eq!(tapsim_mc_init(start, need, &config, &mut sim), TAPSIM_OK);
+                assert_eq!(tapsim_mc_pour(sim, null_mut()), TAPSIM_OK);
+                assert_eq!(tapsim_mc_measure(sim, m.as_mut_ptr()), TAPSIM_OK);
+                results.push(m.assume_init());
+                assert_eq!(tapsim_mc_destroy(sim), TAPSIM_ERR_NOT_OWNED);
+            }
+        }
+        assert_eq!(results[0], results[1]);
+    }
+
+    #[test]
+    fn storage_size_is_exact() {
+        let config = small();
+        let mut need = 0;
+        unsafe {
+            assert_eq!(tapsim_mc_storage_size(&config, &mut need), TAPSIM_OK);
+            let mut buffer = vec![0u64; need / 8 + 1];
+            let mut sim = null_mut();
+            let start = buffer.as_mut_ptr().cast::<c_void>();
+            assert_eq!(
+                tapsim_mc_init(start, need - 1, &config, &mut sim),
+                TAPSIM_ERR_STORAGE_TOO_SMALL
+            );
+            assert_eq!(tapsim_mc_init(start, need, &config, &mut sim), TAPSIM_OK);
+        }
+    }
+}

@@ -341,6 +341,7 @@ pub(crate) unsafe fn free_handle(sim: *mut tapsim_mc, offset: usize, bytes: usiz
     unsafe { free(sim.cast::<u8>().sub(offset).cast(), bytes) }
 }
 
+#[cfg(feature = "std")]
 impl Region {
     /// The region's size in bytes.
     pub(crate) fn bytes(&self) -> usize {
