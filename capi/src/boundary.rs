@@ -32,9 +32,8 @@ macro_rules! ffi_boundary {
     ($body:block) => {
         $crate::boundary::guard(
             || {
-                $crate::boundary::status((|| -> Result<(), $crate::status::tapsim_status> {
-                    $body
-                })())
+                let body = || -> Result<(), $crate::status::tapsim_status> { $body };
+                $crate::boundary::status(body())
             },
             $crate::status::TAPSIM_ERR_PANIC,
         )
