@@ -255,3 +255,38 @@ fn bad_input_is_refused_and_changes_nothing() {
     let checks: u32 = field(line[0], "checks").parse().unwrap();
     assert!(checks > 300, "only {checks} checks ran");
 }
+
+#[test]
+fn readme_minimal_program_works() {
+    let readme = std::fs::read_to_string(root().join("README.md")).expect("README.md");
+    let start = readme.find("```c\n").expect("a ```c block in README.md") + 5;
+    let len = readme[start..].find("```").expect("end of the ```c block");
+    let dir = profile_dir().join("c-examples");
+    std::fs::create_dir_all(&dir).expect("create c-examples dir");
+    let src = dir.join("readme.c");
+    std::fs::write(&src, &readme[start..start + len]).expect("write readme.c");
+    let exe = dir.join("readme");
+    let out = Command::new("gcc")
+        .args(C_FLAGS)
+        .arg(format!("-I{}", root().join("include").display()))
+        .arg(&src)
+        .arg(library_dir().join("libtapsim.a"))
+        .args(LINK_FLAGS)
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .expect("run gcc");
+    assert!(
+        out.status.success(),
+        "gcc rejects README's program:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = run(&exe, &[]);
+    let taps = lines_starting(&out, "tap");
+    assert_eq!(taps.len(), 5, "{out}");
+    for (k, line) in taps.iter().enumerate() {
+        assert_eq!(field(line, "tap"), (k + 1).to_string());
+        let v: f64 = field(line, "v").parse().unwrap();
+        assert!((0.53..0.65).contains(&v), "{line}");
+    }
+}
