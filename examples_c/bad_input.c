@@ -183,6 +183,29 @@ static void configs(void)
     junk.contact_tolerance = NAN;
     EXPECT(tapsim_mc_storage_size(&junk, &size), TAPSIM_ERR_INVALID_CONFIG);
     CHECK(size == 12345); /* no refused call wrote its output */
+
+    /* Which field is wrong. */
+    {
+        uint32_t field = 999;
+        EXPECT(tapsim_mc_config_field(NULL, &field), TAPSIM_ERR_NULL);
+        EXPECT(tapsim_mc_config_field(&c, NULL), TAPSIM_ERR_NULL);
+        memset(&junk, 0xA5, sizeof junk);
+        EXPECT(tapsim_mc_config_field(&junk, &field), TAPSIM_ERR_CONFIG_VERSION);
+        CHECK(field == 999);
+        EXPECT(tapsim_mc_config_field(&c, &field), TAPSIM_OK);
+        CHECK(field == TAPSIM_FIELD_NONE);
+        junk = c;
+        junk.box_z = NAN;
+        EXPECT(tapsim_mc_config_field(&junk, &field), TAPSIM_OK);
+        CHECK(field == TAPSIM_FIELD_BOX_Z);
+        CHECK(strcmp(tapsim_mc_config_field_str(field), "box_z") == 0);
+        junk = c;
+        junk.contact_tolerance = 2.0;
+        EXPECT(tapsim_mc_config_field(&junk, &field), TAPSIM_OK);
+        CHECK(field == TAPSIM_FIELD_CONTACT_TOLERANCE);
+        CHECK(strcmp(tapsim_mc_config_field_str(field), "contact_tolerance") == 0);
+        CHECK(strcmp(tapsim_mc_config_field_str(12345), "unknown field") == 0);
+    }
     EXPECT(tapsim_mc_storage_size(&c, &size), TAPSIM_OK);
     CHECK(size > 0 && size != 12345);
 }

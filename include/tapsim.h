@@ -123,6 +123,123 @@
 #define TAPSIM_OUTCOME_PLACEMENT_FAILED 4
 
 /**
+ * No configuration field is out of range. The `TAPSIM_FIELD_*` values name the fields of
+ * `tapsim_mc_config` for `tapsim_mc_config_field` (stable, never reused);
+ * `TAPSIM_FIELD_GRID_HEIGHT` also stands for a cell grid too large to index.
+ */
+#define TAPSIM_FIELD_NONE 0
+
+/**
+ * The configuration field `particles`.
+ */
+#define TAPSIM_FIELD_PARTICLES 1
+
+/**
+ * The configuration field `box_x`.
+ */
+#define TAPSIM_FIELD_BOX_X 2
+
+/**
+ * The configuration field `box_z`.
+ */
+#define TAPSIM_FIELD_BOX_Z 3
+
+/**
+ * The configuration field `beta`.
+ */
+#define TAPSIM_FIELD_BETA 4
+
+/**
+ * The configuration field `gravity`.
+ */
+#define TAPSIM_FIELD_GRAVITY 5
+
+/**
+ * The configuration field `delta_pour`.
+ */
+#define TAPSIM_FIELD_DELTA_POUR 6
+
+/**
+ * The configuration field `delta_tap`.
+ */
+#define TAPSIM_FIELD_DELTA_TAP 7
+
+/**
+ * The configuration field `delta_min`.
+ */
+#define TAPSIM_FIELD_DELTA_MIN 8
+
+/**
+ * The configuration field `adapt_interval`.
+ */
+#define TAPSIM_FIELD_ADAPT_INTERVAL 9
+
+/**
+ * The configuration field `adapt_factor`.
+ */
+#define TAPSIM_FIELD_ADAPT_FACTOR 10
+
+/**
+ * The configuration field `sample_interval`.
+ */
+#define TAPSIM_FIELD_SAMPLE_INTERVAL 11
+
+/**
+ * The configuration field `fraction_tolerance`.
+ */
+#define TAPSIM_FIELD_FRACTION_TOLERANCE 12
+
+/**
+ * The configuration field `height_tolerance`.
+ */
+#define TAPSIM_FIELD_HEIGHT_TOLERANCE 13
+
+/**
+ * The configuration field `passes`.
+ */
+#define TAPSIM_FIELD_PASSES 14
+
+/**
+ * The configuration field `max_trials`.
+ */
+#define TAPSIM_FIELD_MAX_TRIALS 15
+
+/**
+ * The configuration field `pour_fraction`.
+ */
+#define TAPSIM_FIELD_POUR_FRACTION 16
+
+/**
+ * The configuration field `pour_attempts`.
+ */
+#define TAPSIM_FIELD_POUR_ATTEMPTS 17
+
+/**
+ * The configuration field `grid_height`.
+ */
+#define TAPSIM_FIELD_GRID_HEIGHT 18
+
+/**
+ * The configuration field `cell_capacity`.
+ */
+#define TAPSIM_FIELD_CELL_CAPACITY 19
+
+/**
+ * The configuration field `slab_margin`.
+ */
+#define TAPSIM_FIELD_SLAB_MARGIN 20
+
+/**
+ * The configuration field `contact_tolerance`.
+ */
+#define TAPSIM_FIELD_CONTACT_TOLERANCE 21
+
+/**
+ * The configuration field `reference_particles`.
+ */
+#define TAPSIM_FIELD_REFERENCE_PARTICLES 22
+
+/**
  * Major version of this header. Compare with `tapsim_version_number()` at start-up.
  */
 #define TAPSIM_VERSION_MAJOR 0
@@ -627,6 +744,28 @@ struct tapsim_mc_config tapsim_mc_config_default(void);
  * `config` is NULL or points at a readable `tapsim_mc_config`; `size` is NULL or writable.
  */
 tapsim_status tapsim_mc_storage_size(const struct tapsim_mc_config *config, size_t *size);
+
+/**
+ * Writes to `*field` which field makes `config` invalid (`TAPSIM_ERR_INVALID_CONFIG` from
+ * `tapsim_mc_storage_size`, `tapsim_mc_init` or `tapsim_mc_create`), as a `TAPSIM_FIELD_*` value,
+ * or `TAPSIM_FIELD_NONE` when no field is out of range. Use it to explain a refusal;
+ * `tapsim_mc_config_field_str` gives the field's name.
+ *
+ * # Errors
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_CONFIG_VERSION`,
+ * `TAPSIM_ERR_UNKNOWN_ENUM` (the struct cannot be read as a configuration at all).
+ *
+ * # Safety
+ * `config` as in `tapsim_mc_storage_size`; `field` is NULL or writable.
+ */
+tapsim_status tapsim_mc_config_field(const struct tapsim_mc_config *config, uint32_t *field);
+
+/**
+ * The name of a `TAPSIM_FIELD_*` value as in `tapsim_mc_config` ("box_x", …; "none" for
+ * `TAPSIM_FIELD_NONE`, "unknown field" for any other value): a static NUL-terminated string,
+ * never NULL; do not free it.
+ */
+const char *tapsim_mc_config_field_str(uint32_t field);
 
 /**
  * Makes a simulation of `config` inside `buffer` (`len` bytes, aligned to `TAPSIM_STORAGE_ALIGN`,

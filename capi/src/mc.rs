@@ -4,7 +4,7 @@
 //! convert the integers that stand for enums (module [`crate::types`]), call the kernel, and write
 //! the outputs only once the call has succeeded.
 
-use core::ffi::c_void;
+use core::ffi::{c_char, c_void};
 
 use tapsim_kernel::mc::{Mc, McConfig};
 
@@ -12,6 +12,7 @@ use crate::ptr::{self, Layout, Region};
 use crate::status::*;
 use crate::types::{
     self, tapsim_mc_config, tapsim_mc_info, tapsim_mc_measures, tapsim_mc_progress,
+    TAPSIM_FIELD_NONE,
 };
 
 /// A Monte Carlo simulation (opaque). Made by `tapsim_mc_init` in caller memory or by
@@ -84,6 +85,45 @@ pub unsafe extern "C" fn tapsim_mc_storage_size(
         let out = unsafe { ptr::output(size, &Region::NONE) }?;
         out.write(layout(&config)?.total);
         Ok(())
+    })
+}
+
+/// Writes to `*field` which field makes `config` invalid (`TAPSIM_ERR_INVALID_CONFIG` from
+/// `tapsim_mc_storage_size`, `tapsim_mc_init` or `tapsim_mc_create`), as a `TAPSIM_FIELD_*` value,
+/// or `TAPSIM_FIELD_NONE` when no field is out of range. Use it to explain a refusal;
+/// `tapsim_mc_config_field_str` gives the field's name.
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_CONFIG_VERSION`,
+/// `TAPSIM_ERR_UNKNOWN_ENUM` (the struct cannot be read as a configuration at all).
+///
+/// # Safety
+/// `config` as in `tapsim_mc_storage_size`; `field` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_config_field(
+    config: *const tapsim_mc_config,
+    field: *mut u32,
+) -> tapsim_status {
+    ffi_boundary!({
+        // SAFETY: the function's contract.
+        let config = unsafe { ptr::config(config) }?.to_kernel()?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(field, &Region::NONE) }?;
+        out.write(match Mc::storage_size(&config) {
+            Err(tapsim_kernel::Error::InvalidConfig(f)) => types::field(f),
+            _ => TAPSIM_FIELD_NONE,
+        });
+        Ok(())
+    })
+}
+
+/// The name of a `TAPSIM_FIELD_*` value as in `tapsim_mc_config` ("box_x", …; "none" for
+/// `TAPSIM_FIELD_NONE`, "unknown field" for any other value): a static NUL-terminated string,
+/// never NULL; do not free it.
+#[no_mangle]
+pub extern "C" fn tapsim_mc_config_field_str(field: u32) -> *const c_char {
+    ffi_boundary!(fallback = c"panic".as_ptr(), {
+        types::field_name(field).as_ptr()
     })
 }
 

@@ -6,6 +6,9 @@ use tapsim_kernel::mc::{
 };
 use tapsim_kernel::measure::MeasureConfig;
 
+use core::ffi::CStr;
+use tapsim_kernel::ConfigField;
+
 use crate::status::{tapsim_status, TAPSIM_ERR_UNKNOWN_ENUM};
 
 /// Alignment, in bytes, that the storage buffer given to `tapsim_mc_init` must have. Memory from
@@ -49,6 +52,117 @@ pub const TAPSIM_OUTCOME_CAPPED: u32 = 2;
 pub const TAPSIM_OUTCOME_FROZEN: u32 = 3;
 /// Outcome: the pour could not place every particle without overlap within its attempts.
 pub const TAPSIM_OUTCOME_PLACEMENT_FAILED: u32 = 4;
+
+/// One past the last field number.
+#[cfg(test)]
+pub(crate) const FIELD_COUNT: u32 = 23;
+
+/// No configuration field is out of range. The `TAPSIM_FIELD_*` values name the fields of
+/// `tapsim_mc_config` for `tapsim_mc_config_field` (stable, never reused);
+/// `TAPSIM_FIELD_GRID_HEIGHT` also stands for a cell grid too large to index.
+pub const TAPSIM_FIELD_NONE: u32 = 0;
+/// The configuration field `particles`.
+pub const TAPSIM_FIELD_PARTICLES: u32 = 1;
+/// The configuration field `box_x`.
+pub const TAPSIM_FIELD_BOX_X: u32 = 2;
+/// The configuration field `box_z`.
+pub const TAPSIM_FIELD_BOX_Z: u32 = 3;
+/// The configuration field `beta`.
+pub const TAPSIM_FIELD_BETA: u32 = 4;
+/// The configuration field `gravity`.
+pub const TAPSIM_FIELD_GRAVITY: u32 = 5;
+/// The configuration field `delta_pour`.
+pub const TAPSIM_FIELD_DELTA_POUR: u32 = 6;
+/// The configuration field `delta_tap`.
+pub const TAPSIM_FIELD_DELTA_TAP: u32 = 7;
+/// The configuration field `delta_min`.
+pub const TAPSIM_FIELD_DELTA_MIN: u32 = 8;
+/// The configuration field `adapt_interval`.
+pub const TAPSIM_FIELD_ADAPT_INTERVAL: u32 = 9;
+/// The configuration field `adapt_factor`.
+pub const TAPSIM_FIELD_ADAPT_FACTOR: u32 = 10;
+/// The configuration field `sample_interval`.
+pub const TAPSIM_FIELD_SAMPLE_INTERVAL: u32 = 11;
+/// The configuration field `fraction_tolerance`.
+pub const TAPSIM_FIELD_FRACTION_TOLERANCE: u32 = 12;
+/// The configuration field `height_tolerance`.
+pub const TAPSIM_FIELD_HEIGHT_TOLERANCE: u32 = 13;
+/// The configuration field `passes`.
+pub const TAPSIM_FIELD_PASSES: u32 = 14;
+/// The configuration field `max_trials`.
+pub const TAPSIM_FIELD_MAX_TRIALS: u32 = 15;
+/// The configuration field `pour_fraction`.
+pub const TAPSIM_FIELD_POUR_FRACTION: u32 = 16;
+/// The configuration field `pour_attempts`.
+pub const TAPSIM_FIELD_POUR_ATTEMPTS: u32 = 17;
+/// The configuration field `grid_height`.
+pub const TAPSIM_FIELD_GRID_HEIGHT: u32 = 18;
+/// The configuration field `cell_capacity`.
+pub const TAPSIM_FIELD_CELL_CAPACITY: u32 = 19;
+/// The configuration field `slab_margin`.
+pub const TAPSIM_FIELD_SLAB_MARGIN: u32 = 20;
+/// The configuration field `contact_tolerance`.
+pub const TAPSIM_FIELD_CONTACT_TOLERANCE: u32 = 21;
+/// The configuration field `reference_particles`.
+pub const TAPSIM_FIELD_REFERENCE_PARTICLES: u32 = 22;
+
+/// The C number of a configuration field. Exhaustive: a new kernel field needs a new number.
+pub(crate) fn field(f: ConfigField) -> u32 {
+    match f {
+        ConfigField::Particles => TAPSIM_FIELD_PARTICLES,
+        ConfigField::BoxX => TAPSIM_FIELD_BOX_X,
+        ConfigField::BoxZ => TAPSIM_FIELD_BOX_Z,
+        ConfigField::Beta => TAPSIM_FIELD_BETA,
+        ConfigField::Gravity => TAPSIM_FIELD_GRAVITY,
+        ConfigField::DeltaPour => TAPSIM_FIELD_DELTA_POUR,
+        ConfigField::DeltaTap => TAPSIM_FIELD_DELTA_TAP,
+        ConfigField::DeltaMin => TAPSIM_FIELD_DELTA_MIN,
+        ConfigField::AdaptInterval => TAPSIM_FIELD_ADAPT_INTERVAL,
+        ConfigField::AdaptFactor => TAPSIM_FIELD_ADAPT_FACTOR,
+        ConfigField::SampleInterval => TAPSIM_FIELD_SAMPLE_INTERVAL,
+        ConfigField::FractionTolerance => TAPSIM_FIELD_FRACTION_TOLERANCE,
+        ConfigField::HeightTolerance => TAPSIM_FIELD_HEIGHT_TOLERANCE,
+        ConfigField::Passes => TAPSIM_FIELD_PASSES,
+        ConfigField::MaxTrials => TAPSIM_FIELD_MAX_TRIALS,
+        ConfigField::PourFraction => TAPSIM_FIELD_POUR_FRACTION,
+        ConfigField::PourAttempts => TAPSIM_FIELD_POUR_ATTEMPTS,
+        ConfigField::GridHeight => TAPSIM_FIELD_GRID_HEIGHT,
+        ConfigField::CellCapacity => TAPSIM_FIELD_CELL_CAPACITY,
+        ConfigField::SlabMargin => TAPSIM_FIELD_SLAB_MARGIN,
+        ConfigField::ContactTolerance => TAPSIM_FIELD_CONTACT_TOLERANCE,
+        ConfigField::ReferenceParticles => TAPSIM_FIELD_REFERENCE_PARTICLES,
+    }
+}
+
+/// The field's name in `tapsim_mc_config`, or "unknown field".
+pub(crate) fn field_name(f: u32) -> &'static CStr {
+    match f {
+        TAPSIM_FIELD_NONE => c"none",
+        TAPSIM_FIELD_PARTICLES => c"particles",
+        TAPSIM_FIELD_BOX_X => c"box_x",
+        TAPSIM_FIELD_BOX_Z => c"box_z",
+        TAPSIM_FIELD_BETA => c"beta",
+        TAPSIM_FIELD_GRAVITY => c"gravity",
+        TAPSIM_FIELD_DELTA_POUR => c"delta_pour",
+        TAPSIM_FIELD_DELTA_TAP => c"delta_tap",
+        TAPSIM_FIELD_DELTA_MIN => c"delta_min",
+        TAPSIM_FIELD_ADAPT_INTERVAL => c"adapt_interval",
+        TAPSIM_FIELD_ADAPT_FACTOR => c"adapt_factor",
+        TAPSIM_FIELD_SAMPLE_INTERVAL => c"sample_interval",
+        TAPSIM_FIELD_FRACTION_TOLERANCE => c"fraction_tolerance",
+        TAPSIM_FIELD_HEIGHT_TOLERANCE => c"height_tolerance",
+        TAPSIM_FIELD_PASSES => c"passes",
+        TAPSIM_FIELD_MAX_TRIALS => c"max_trials",
+        TAPSIM_FIELD_POUR_FRACTION => c"pour_fraction",
+        TAPSIM_FIELD_POUR_ATTEMPTS => c"pour_attempts",
+        TAPSIM_FIELD_GRID_HEIGHT => c"grid_height",
+        TAPSIM_FIELD_CELL_CAPACITY => c"cell_capacity",
+        TAPSIM_FIELD_SLAB_MARGIN => c"slab_margin",
+        TAPSIM_FIELD_CONTACT_TOLERANCE => c"contact_tolerance",
+        TAPSIM_FIELD_REFERENCE_PARTICLES => c"reference_particles",
+        _ => c"unknown field",
+    }
+}
 
 /// Configuration of a Monte Carlo simulation. Lengths are in sphere diameters d, energies in m g d.
 ///
@@ -464,5 +578,21 @@ mod tests {
             assert_eq!(bad.to_kernel(), Err(TAPSIM_ERR_UNKNOWN_ENUM));
         }
         assert_eq!(tap(2, 0.25), Err(TAPSIM_ERR_UNKNOWN_ENUM));
+    }
+
+    #[test]
+    fn field_numbers_are_unique_and_named() {
+        let mut seen = vec![TAPSIM_FIELD_NONE];
+        for f in 1..FIELD_COUNT {
+            assert_ne!(field_name(f), c"unknown field", "{f}");
+            seen.push(f);
+        }
+        assert_eq!(field_name(FIELD_COUNT), c"unknown field");
+        assert_eq!(field(ConfigField::BoxZ), TAPSIM_FIELD_BOX_Z);
+        assert_eq!(field_name(TAPSIM_FIELD_BOX_Z), c"box_z");
+        assert_eq!(
+            field_name(field(ConfigField::ContactTolerance)),
+            c"contact_tolerance"
+        );
     }
 }
