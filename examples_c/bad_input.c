@@ -386,6 +386,10 @@ static void refusals(tapsim_mc *sim)
     EXPECT(tapsim_mc_positions(sim, out, LEN, NULL), TAPSIM_ERR_NULL);
     EXPECT(tapsim_mc_positions(sim, out, 0, &n), TAPSIM_ERR_BUFFER_TOO_SMALL);
     EXPECT(tapsim_mc_positions(sim, out, LEN - 1, &n), TAPSIM_ERR_BUFFER_TOO_SMALL);
+    /* "Negative" lengths: (size_t)-1 and friends cannot be addressed. */
+    EXPECT(tapsim_mc_positions(sim, out, (size_t)-1, &n), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_profile(sim, 0.05, out, (size_t)-3, &n), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_set_positions(sim, pos, (size_t)-3), TAPSIM_ERR_INVALID_ARGUMENT);
     CHECK(out[0] == -7.0 && out[LEN - 2] == -7.0 && n == 4242);
     UNCHANGED(sim, &before);
 

@@ -792,7 +792,8 @@ tapsim_status tapsim_mc_init(void *buffer,
 /**
  * Like `tapsim_mc_init`, but allocates the buffer itself (once, with the system allocator) and
  * writes the handle to `*sim`. Free it with `tapsim_mc_destroy`. Nothing else in tapsim
- * allocates.
+ * allocates. (Present in builds with the `std` feature, the default; a no_std build has only
+ * `tapsim_mc_init`.)
  *
  * # Errors
  * As `tapsim_mc_storage_size`, and `TAPSIM_ERR_OUT_OF_MEMORY`.
@@ -803,7 +804,8 @@ tapsim_status tapsim_mc_init(void *buffer,
 tapsim_status tapsim_mc_create(const struct tapsim_mc_config *config, struct tapsim_mc **sim);
 
 /**
- * Frees a simulation made by `tapsim_mc_create` (poisoned or not); `sim` is invalid afterwards.
+ * Frees a simulation made by `tapsim_mc_create` (poisoned or not); `sim` is invalid afterwards
+ * (`std` builds only, as `tapsim_mc_create`).
  * `sim` may be NULL: then nothing happens and `TAPSIM_OK` is returned, as with `free(NULL)`.
  *
  * # Errors

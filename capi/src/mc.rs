@@ -175,7 +175,8 @@ pub unsafe extern "C" fn tapsim_mc_init(
 
 /// Like `tapsim_mc_init`, but allocates the buffer itself (once, with the system allocator) and
 /// writes the handle to `*sim`. Free it with `tapsim_mc_destroy`. Nothing else in tapsim
-/// allocates.
+/// allocates. (Present in builds with the `std` feature, the default; a no_std build has only
+/// `tapsim_mc_init`.)
 ///
 /// # Errors
 /// As `tapsim_mc_storage_size`, and `TAPSIM_ERR_OUT_OF_MEMORY`.
@@ -230,7 +231,8 @@ pub unsafe extern "C" fn tapsim_mc_create(
     })
 }
 
-/// Frees a simulation made by `tapsim_mc_create` (poisoned or not); `sim` is invalid afterwards.
+/// Frees a simulation made by `tapsim_mc_create` (poisoned or not); `sim` is invalid afterwards
+/// (`std` builds only, as `tapsim_mc_create`).
 /// `sim` may be NULL: then nothing happens and `TAPSIM_OK` is returned, as with `free(NULL)`.
 ///
 /// # Errors
@@ -685,6 +687,41 @@ mod tests {
             }
         }
         assert_eq!(results[0], results[1]);
+    }
+
+    /// Pours and taps a small bed of `seed` through the C functions; returns the positions' bits.
+    fn run(seed: u64) -> Vec<u64> {
+        let mut config = small();
+        config.seed = seed;
+        let mut sim = null_mut();
+        let mut out = vec![0.0; 3 * 60];
+        let mut written = 0;
+        unsafe {
+            assert_eq!(tapsim_mc_create(&config, &mut sim), TAPSIM_OK);
+            assert_eq!(tapsim_mc_pour(sim, null_mut()), TAPSIM_OK);
+            assert_eq!(
+                tapsim_mc_tap(sim, types::TAPSIM_TAP_LIFT, 0.25, null_mut()),
+                TAPSIM_OK
+            );
+            assert_eq!(
+                tapsim_mc_positions(sim, out.as_mut_ptr(), out.len(), &mut written),
+                TAPSIM_OK
+            );
+            assert_eq!(tapsim_mc_destroy(sim), TAPSIM_OK);
+        }
+        assert_eq!(written, out.len());
+        out.iter().map(|x| x.to_bits()).collect()
+    }
+
+    #[test]
+    fn simulations_on_threads_share_nothing() {
+        let alone: Vec<Vec<u64>> = (1..=4).map(run).collect();
+        let threads: Vec<_> = (1..=4)
+            .map(|seed| std::thread::spawn(move || run(seed)))
+            .collect();
+        let together: Vec<Vec<u64>> = threads.into_iter().map(|t| t.join().unwrap()).collect();
+        assert_eq!(alone, together);
+        assert_ne!(alone[0], alone[1]);
     }
 
     #[test]
