@@ -153,8 +153,7 @@ pub unsafe extern "C" fn tapsim_mc_init(
         // SAFETY: the function's contract.
         let config = unsafe { ptr::config(config) }?.to_kernel()?;
         let layout = layout(&config)?;
-        // SAFETY: the function's contract.
-        let region = unsafe { ptr::buffer_region(buffer, len, &layout) }?;
+        let region = ptr::buffer_region(buffer, len, &layout)?;
         // SAFETY: the function's contract.
         let out = unsafe { ptr::output(sim, &region) }?;
         // SAFETY: the function's contract.

@@ -233,11 +233,8 @@ pub(crate) struct Carved {
 }
 
 /// The byte range of a storage buffer, checked: not NULL, aligned to `TAPSIM_STORAGE_ALIGN`, large
-/// enough for `layout`.
-///
-/// # Safety
-/// None beyond the arguments being what they claim; nothing is read or written.
-pub(crate) unsafe fn buffer_region(
+/// enough for `layout`. Nothing is read or written.
+pub(crate) fn buffer_region(
     buffer: *mut c_void,
     len: usize,
     layout: &Layout,
@@ -271,8 +268,7 @@ pub(crate) unsafe fn carve(
     len: usize,
     layout: &Layout,
 ) -> Result<Carved, tapsim_status> {
-    // SAFETY: only checks.
-    let region = unsafe { buffer_region(buffer, len, layout) }?;
+    let region = buffer_region(buffer, len, layout)?;
     let start = NonNull::new(buffer.cast::<u8>()).ok_or(TAPSIM_ERR_NULL)?;
     let offset =
         (start.as_ptr() as usize).next_multiple_of(align_of::<Handle>()) - start.as_ptr() as usize;
