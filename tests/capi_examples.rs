@@ -290,3 +290,55 @@ fn readme_minimal_program_works() {
         assert!((0.53..0.65).contains(&v), "{line}");
     }
 }
+
+#[test]
+fn cpp_program_links_and_runs() {
+    // The header's extern "C" block must give C linkage, or this does not link.
+    let dir = profile_dir().join("c-examples");
+    std::fs::create_dir_all(&dir).expect("create c-examples dir");
+    let src = dir.join("host.cpp");
+    std::fs::write(
+        &src,
+        r#"#include <cstdio>
+#include "tapsim.h"
+int main()
+{
+    tapsim_mc_config config = tapsim_mc_config_default();
+    config.particles = 100;
+    config.box_x = config.box_z = 4.0;
+    tapsim_mc *sim = nullptr;
+    std::size_t size = 0;
+    if (tapsim_version_number() != TAPSIM_VERSION_NUMBER ||
+        tapsim_mc_storage_size(&config, &size) != TAPSIM_OK ||
+        tapsim_mc_create(&config, &sim) != TAPSIM_OK ||
+        tapsim_mc_pour(sim, nullptr) != TAPSIM_OK || tapsim_mc_destroy(sim) != TAPSIM_OK) {
+        return 1;
+    }
+    std::printf("cpp ok size %zu status %s\n", size, tapsim_status_str(TAPSIM_ERR_BUSY));
+    return 0;
+}
+"#,
+    )
+    .expect("write host.cpp");
+    let exe = dir.join("host-cpp");
+    let out = Command::new("g++")
+        .args(["-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror"])
+        .arg(format!("-I{}", root().join("include").display()))
+        .arg(&src)
+        .arg(library_dir().join("libtapsim.a"))
+        .args(LINK_FLAGS)
+        .arg("-o")
+        .arg(&exe)
+        .output()
+        .expect("run g++");
+    assert!(
+        out.status.success(),
+        "g++ rejects a C++ host:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = run(&exe, &[]);
+    assert!(
+        out.starts_with("cpp ok size ") && out.contains("an operation is in progress"),
+        "{out}"
+    );
+}
