@@ -1,0 +1,122 @@
+//! The inverse-log law of Knight et al. (PHYSICS.md §3), fitted by least squares:
+//! `v(n) = v_f − Δv / (1 + B ln(1 + n/τ))`.
+//!
+//! For fixed (B, τ) the model is linear in (v_f, Δv), so those two come from an exact 2 × 2 solve
+//! (variable projection). The remaining two are searched in (ln B, ln τ): a coarse grid over wide
+//! bounds, then a grid repeatedly shrunk around the best point. No derivative, no starting guess,
+//! and the result is a deterministic function of the data.
+
+/// Bounds of the search: B in [1e-3, 1e3], τ in [1e-2, 1e4] taps.
+const LN_B: (f64, f64) = (-6.907_755_278_982_137, 6.907_755_278_982_137);
+const LN_TAU: (f64, f64) = (-4.605_170_185_988_091, 9.210_340_371_976_184);
+
+/// A fitted inverse-log law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InverseLogFit {
+    /// Asymptotic fraction v_f.
+    pub v_final: f64,
+    /// Δv = v_f − v(0).
+    pub delta_v: f64,
+    /// B (dimensionless).
+    pub b: f64,
+    /// τ, in taps.
+    pub tau: f64,
+    /// Root mean square residual.
+    pub rms: f64,
+    /// Points fitted.
+    pub points: usize,
+    /// Whether B or τ ended at a bound of the search (the data do not pin them down).
+    pub at_bound: bool,
+}
+
+impl InverseLogFit {
+    /// The fitted law at tap `n`.
+    pub fn eval(&self, n: f64) -> f64 {
+        self.v_final - self.delta_v / (1.0 + self.b * (1.0 + n / self.tau).ln())
+    }
+}
+
+/// Fits `v(n)` to the points `(n, v)`. `None` with fewer than 5 points (4 parameters), non-finite
+/// data, or data the law cannot describe (all points at one n).
+pub fn fit_inverse_log(points: &[(f64, f64)]) -> Option<InverseLogFit> {
+    if points.len() < 5 || points.iter().any(|(n, v)| !n.is_finite() || !v.is_finite()) {
+        return None;
+    }
+    let grid = |lo: f64, hi: f64, k: usize, i: usize| lo + (hi - lo) * i as f64 / (k - 1) as f64;
+    let mut best: Option<(f64, f64, f64)> = None; // (sse, ln B, ln τ)
+    let consider = |u: f64, w: f64, best: &mut Option<(f64, f64, f64)>| {
+        if let Some((sse, _, _)) = solve(points, u.exp(), w.exp()) {
+            if best.is_none_or(|(s, _, _)| sse < s) {
+                *best = Some((sse, u, w));
+            }
+        }
+    };
+    const COARSE: usize = 61;
+    for i in 0..COARSE {
+        for j in 0..COARSE {
+            let u = grid(LN_B.0, LN_B.1, COARSE, i);
+            let w = grid(LN_TAU.0, LN_TAU.1, COARSE, j);
+            consider(u, w, &mut best);
+        }
+    }
+    let (_, mut u0, mut w0) = best?;
+    let mut hu = (LN_B.1 - LN_B.0) / (COARSE - 1) as f64;
+    let mut hw = (LN_TAU.1 - LN_TAU.0) / (COARSE - 1) as f64;
+    const FINE: usize = 11;
+    for _ in 0..120 {
+        let (cu, cw) = (u0, w0);
+        for i in 0..FINE {
+            for j in 0..FINE {
+                let u = grid(cu - hu, cu + hu, FINE, i).clamp(LN_B.0, LN_B.1);
+                let w = grid(cw - hw, cw + hw, FINE, j).clamp(LN_TAU.0, LN_TAU.1);
+                consider(u, w, &mut best);
+            }
+        }
+        (_, u0, w0) = best?;
+        hu *= 0.6;
+        hw *= 0.6;
+    }
+    let (sse, u, w) = best?;
+    let (b, tau) = (u.exp(), w.exp());
+    let (_, v_final, delta_v) = solve(points, b, tau)?;
+    let near = |x: f64, (lo, hi): (f64, f64)| x - lo < 1e-3 || hi - x < 1e-3;
+    Some(InverseLogFit {
+        v_final,
+        delta_v,
+        b,
+        tau,
+        rms: (sse / points.len() as f64).sqrt(),
+        points: points.len(),
+        at_bound: near(u, LN_B) || near(w, LN_TAU),
+    })
+}
+
+/// For fixed B and τ: the least-squares (v_f, Δv) and the sum of squared residuals.
+fn solve(points: &[(f64, f64)], b: f64, tau: f64) -> Option<(f64, f64, f64)> {
+    let basis = |n: f64| 1.0 / (1.0 + b * (1.0 + n / tau).ln());
+    let m = points.len() as f64;
+    let (mut sf, mut sv) = (0.0, 0.0);
+    for &(n, v) in points {
+        sf += basis(n);
+        sv += v;
+    }
+    let (mf, mv) = (sf / m, sv / m);
+    let (mut sff, mut sfv) = (0.0, 0.0);
+    for &(n, v) in points {
+        let f = basis(n) - mf;
+        sff += f * f;
+        sfv += f * (v - mv);
+    }
+    if sff.is_nan() || sff <= 1e-300 {
+        return None;
+    }
+    // v ≈ v_f − Δv f  ⇒  slope −Δv.
+    let delta_v = -sfv / sff;
+    let v_final = mv + delta_v * mf;
+    let mut sse = 0.0;
+    for &(n, v) in points {
+        let r = v - (v_final - delta_v * basis(n));
+        sse += r * r;
+    }
+    sse.is_finite().then_some((sse, v_final, delta_v))
+}

@@ -1,0 +1,612 @@
+//! Output files of a study (formats in cli/README.md): tables, extended XYZ, summary, plots.
+
+use std::fmt::Write as _;
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use serde_json::{json, Value};
+use tapsim_kernel::mc::{LateralAmplitude, McConfig, Outcome, SettleRule, Tap};
+
+use crate::fit::{fit_inverse_log, InverseLogFit};
+use crate::plot::{Plot, Series};
+use crate::run::{equal_energy_lambda, Arm, Run};
+use crate::settings::Settings;
+
+/// The paper's λ for Fig. 3.
+pub const PAPER_LAMBDA: f64 = 1.025;
+
+/// Close-packed layer spacing `sqrt(2/3)` d.
+const LAYER_SPACING: f64 = 0.816_496_580_927_726;
+
+/// Ensemble averages of one tap (one row of taps.csv).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Row {
+    /// Tap number (0 = poured).
+    pub tap: u32,
+    /// ⟨v⟩.
+    pub v_mean: f64,
+    /// The paper's 1/M standard deviation of v.
+    pub v_std: f64,
+    /// Mean global solids fraction.
+    pub v_global_mean: f64,
+    /// Mean coordination number.
+    pub nc_mean: f64,
+    /// Mean bed surface height H_s, in d.
+    pub height_mean: f64,
+    /// Mean trial moves of the settle.
+    pub trials_mean: f64,
+    /// Fraction of realizations whose settle converged.
+    pub converged_fraction: f64,
+    /// Mean center height ȳ, in d (not in taps.csv; used for the injected energy).
+    pub mean_height: f64,
+}
+
+/// The rows of taps.csv for one arm: averages over realizations, taken in realization order.
+pub fn rows(arm: &Arm) -> Vec<Row> {
+    let r = &arm.realizations;
+    let m = r.len() as f64;
+    let taps = r.iter().map(|x| x.records.len()).min().unwrap_or(0);
+    (0..taps)
+        .map(|t| {
+            let mean = |f: &dyn Fn(usize) -> f64| (0..r.len()).map(f).sum::<f64>() / m;
+            let v_mean = mean(&|k| r[k].records[t].v);
+            let var = mean(&|k| (r[k].records[t].v - v_mean).powi(2));
+            Row {
+                tap: t as u32,
+                v_mean,
+                v_std: var.sqrt(),
+                v_global_mean: mean(&|k| r[k].records[t].v_global),
+                nc_mean: mean(&|k| r[k].records[t].nc),
+                height_mean: mean(&|k| r[k].records[t].surface_height),
+                trials_mean: mean(&|k| r[k].records[t].trials as f64),
+                converged_fraction: mean(&|k| {
+                    f64::from(u8::from(r[k].records[t].outcome == Outcome::Converged))
+                }),
+                mean_height: mean(&|k| r[k].records[t].mean_height),
+            }
+        })
+        .collect()
+}
+
+/// Realization-averaged profiles: (tap, n̄ per bin), bins padded with zeros to the longest.
+pub fn profiles(arm: &Arm) -> Vec<(u32, Vec<f64>)> {
+    let Some(first) = arm.realizations.first() else {
+        return Vec::new();
+    };
+    let m = arm.realizations.len() as f64;
+    first
+        .profiles
+        .iter()
+        .enumerate()
+        .map(|(i, (tap, _))| {
+            let len = arm
+                .realizations
+                .iter()
+                .map(|r| r.profiles[i].1.len())
+                .max()
+                .unwrap_or(0);
+            let mut sum = vec![0.0; len];
+            for r in &arm.realizations {
+                for (s, x) in sum.iter_mut().zip(&r.profiles[i].1) {
+                    *s += x;
+                }
+            }
+            (*tap, sum.into_iter().map(|s| s / m).collect())
+        })
+        .collect()
+}
+
+/// FNV-1a 64 over the little-endian bits of the positions (x, y, z per particle, −0.0 as +0.0).
+/// Stands in for the kernel's state hash until it has one.
+pub fn positions_fnv1a64(positions: &[[f64; 3]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for c in positions.iter().flatten() {
+        let c = if *c == 0.0 { 0.0f64 } else { *c };
+        for byte in c.to_bits().to_le_bytes() {
+            h ^= u64::from(byte);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// The taps.csv header.
+pub const TAPS_HEADER: &str =
+    "tap,v_mean,v_std,v_global_mean,nc_mean,height_mean,trials_mean,converged_fraction";
+
+fn taps_csv(rows: &[Row]) -> String {
+    let mut s = format!("{TAPS_HEADER}\n");
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{}",
+            r.tap,
+            r.v_mean,
+            r.v_std,
+            r.v_global_mean,
+            r.nc_mean,
+            r.height_mean,
+            r.trials_mean,
+            r.converged_fraction
+        );
+    }
+    s
+}
+
+fn profile_csv(bin: f64, nbar: &[f64]) -> String {
+    let mut s = String::from("y_over_d,nbar\n");
+    for (k, n) in nbar.iter().enumerate() {
+        let _ = writeln!(s, "{},{}", (k as f64 + 0.5) * bin, n);
+    }
+    s
+}
+
+/// Extended XYZ that OVITO and ASE read: a box of height `height` above the floor.
+fn xyz(positions: &[[f64; 3]], config: &McConfig, height: f64, tap: u32, k: usize) -> String {
+    let mut s = String::with_capacity(64 * positions.len() + 256);
+    let _ = writeln!(s, "{}", positions.len());
+    let _ = writeln!(
+        s,
+        "Lattice=\"{} 0 0 0 {} 0 0 0 {}\" Properties=species:S:1:pos:R:3:radius:R:1 pbc=\"T F T\" tap={} realization={} seed={} stream={}",
+        config.box_x, height, config.box_z, tap, k, config.seed, k
+    );
+    for p in positions {
+        let _ = writeln!(s, "G {} {} {} 0.5", p[0], p[1], p[2]);
+    }
+    s
+}
+
+fn write(path: &Path, text: &str) -> Result<(), String> {
+    fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// The kernel configuration as JSON (β* = ∞ as the string "inf").
+pub fn config_json(c: &McConfig) -> Value {
+    json!({
+        "particles": c.particles,
+        "box_x": c.box_x,
+        "box_z": c.box_z,
+        "beta": if c.beta.is_finite() { json!(c.beta) } else { json!("inf") },
+        "gravity": c.gravity,
+        "delta_pour": c.delta_pour,
+        "delta_tap": c.delta_tap,
+        "delta_min": c.delta_min,
+        "adapt": c.adapt,
+        "adapt_interval": c.adapt_interval,
+        "adapt_factor": c.adapt_factor,
+        "sample_interval": c.sample_interval,
+        "scale_intervals": c.scale_intervals,
+        "reference_particles": c.reference_particles,
+        "settle_rule": match c.rule {
+            SettleRule::FractionAndHeight => "fraction-and-height",
+            SettleRule::FractionOnly => "fraction-only",
+        },
+        "fraction_tolerance": c.fraction_tolerance,
+        "height_tolerance": c.height_tolerance,
+        "passes": c.passes,
+        "max_trials": c.max_trials,
+        "pour_fraction": c.pour_fraction,
+        "pour_attempts": c.pour_attempts,
+        "lateral_amplitude": match c.lateral_amplitude {
+            LateralAmplitude::Uniform => "uniform",
+            LateralAmplitude::HeightProportional => "height-proportional",
+        },
+        "grid_height": c.grid_height,
+        "cell_capacity": c.cell_capacity,
+        "slab_margin": c.measure.slab_margin,
+        "contact_tolerance": c.measure.contact_tolerance,
+        "seed": c.seed,
+    })
+}
+
+fn tap_json(tap: &Tap) -> Value {
+    match tap {
+        Tap::Lift { gamma } => json!({ "kind": "gamma", "gamma": gamma }),
+        Tap::Dilate { lambda } => json!({ "kind": "lambda", "lambda": lambda }),
+    }
+}
+
+fn fit_json(fit: Option<InverseLogFit>) -> Value {
+    match fit {
+        Some(f) => json!({
+            "model": "v(n) = v_f - delta_v / (1 + B ln(1 + n/tau))",
+            "v_f": f.v_final,
+            "delta_v": f.delta_v,
+            "B": f.b,
+            "tau": f.tau,
+            "rms_residual": f.rms,
+            "points": f.points,
+            "at_search_bound": f.at_bound,
+        }),
+        None => Value::Null,
+    }
+}
+
+fn outcome_counts(arm: &Arm) -> Value {
+    let mut counts = [0u64; 5];
+    for r in &arm.realizations {
+        for rec in &r.records {
+            counts[match rec.outcome {
+                Outcome::Converged => 0,
+                Outcome::Capped => 1,
+                Outcome::Frozen => 2,
+                Outcome::PlacementFailed => 3,
+                Outcome::Running => 4,
+            }] += 1;
+        }
+    }
+    json!({
+        "converged": counts[0], "capped": counts[1], "frozen": counts[2],
+        "placement_failed": counts[3], "running": counts[4],
+    })
+}
+
+/// Settings common to every summary.
+fn study_json(settings: &Settings, run: &Run) -> Value {
+    json!({
+        "tapsim_version": env!("CARGO_PKG_VERSION"),
+        "kernel_version": tapsim_kernel::VERSION,
+        "seed": settings.mc.seed,
+        "configuration": config_json(&settings.mc),
+        "taps_requested": settings.taps,
+        "taps_done": run.taps_done,
+        "realizations": settings.realizations,
+        "threads": settings.threads,
+        "profile_at": settings.profile_at,
+        "profile_bin": settings.profile_bin,
+        "interrupted": run.interrupted,
+        "failure": run.failure,
+        "run_time_s": run.elapsed.as_secs_f64(),
+    })
+}
+
+/// What was written for one arm.
+pub struct ArmOutput {
+    /// Ensemble rows.
+    pub rows: Vec<Row>,
+    /// Fit of v_mean.
+    pub fit: Option<InverseLogFit>,
+}
+
+/// Writes the full outputs of one arm into `dir`.
+///
+/// # Errors
+/// A file that cannot be written.
+pub fn write_arm(
+    dir: &Path,
+    settings: &Settings,
+    run: &Run,
+    arm: &Arm,
+) -> Result<ArmOutput, String> {
+    fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let rows = rows(arm);
+    write(&dir.join("taps.csv"), &taps_csv(&rows))?;
+    let profiles = profiles(arm);
+    for (tap, nbar) in &profiles {
+        write(
+            &dir.join(format!("profile_{tap}.csv")),
+            &profile_csv(settings.profile_bin, nbar),
+        )?;
+    }
+    let height = settings_grid_height(settings);
+    for (k, r) in arm.realizations.iter().enumerate() {
+        write(
+            &dir.join(format!("final_{k}.xyz")),
+            &xyz(&r.positions, &settings.mc, height, run.taps_done, k),
+        )?;
+    }
+    let points: Vec<(f64, f64)> = rows.iter().map(|r| (f64::from(r.tap), r.v_mean)).collect();
+    let fit = fit_inverse_log(&points);
+    let hashes: Vec<Value> = arm
+        .realizations
+        .iter()
+        .enumerate()
+        .map(|(k, r)| {
+            json!({
+                "realization": k,
+                "stream": k,
+                "positions_fnv1a64": format!("{:016x}", positions_fnv1a64(&r.positions)),
+                "final_v": r.records.last().map(|x| x.v),
+            })
+        })
+        .collect();
+    let mut summary = study_json(settings, run);
+    let obj = summary.as_object_mut().expect("json! object");
+    obj.insert("tap".into(), tap_json(&arm.tap));
+    obj.insert("realization_hashes".into(), Value::Array(hashes));
+    obj.insert("settle_outcomes".into(), outcome_counts(arm));
+    obj.insert("inverse_log_fit".into(), fit_json(fit));
+    if let Some(last) = rows.last() {
+        obj.insert(
+            "final".into(),
+            json!({ "tap": last.tap, "v_mean": last.v_mean, "v_std": last.v_std }),
+        );
+    }
+    write(
+        &dir.join("summary.json"),
+        &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"),
+    )?;
+    write(
+        &dir.join("v_vs_taps.svg"),
+        &v_plot(&[(arm, &rows, fit)], "").to_svg(),
+    )?;
+    write(
+        &dir.join("profile.svg"),
+        &profile_plot(arm, &profiles, settings.profile_bin).to_svg(),
+    )?;
+    Ok(ArmOutput { rows, fit })
+}
+
+/// The XYZ box height: the cell grid's (which holds every particle of a settled bed).
+fn settings_grid_height(settings: &Settings) -> f64 {
+    let c = &settings.mc;
+    if c.grid_height > 0.0 {
+        return c.grid_height;
+    }
+    let pour = 0.5
+        + f64::from(c.particles) * std::f64::consts::PI
+            / 6.0
+            / (c.box_x * c.box_z * c.pour_fraction);
+    pour + 2.0
+}
+
+fn tap_title(tap: &Tap) -> String {
+    match tap {
+        Tap::Lift { gamma } => format!("γ = {gamma}"),
+        Tap::Dilate { lambda } => format!("λ = {}", round(*lambda, 6)),
+    }
+}
+
+fn round(x: f64, digits: i32) -> f64 {
+    let s = 10f64.powi(digits);
+    (x * s).round() / s
+}
+
+fn v_plot(arms: &[(&Arm, &[Row], Option<InverseLogFit>)], title: &str) -> Plot {
+    let mut series = Vec::new();
+    for (k, (arm, rows, fit)) in arms.iter().enumerate() {
+        series.push(Series {
+            label: format!("{} ⟨v⟩ ± σ", tap_title(&arm.tap)),
+            points: rows.iter().map(|r| (f64::from(r.tap), r.v_mean)).collect(),
+            band: rows
+                .iter()
+                .map(|r| (f64::from(r.tap), r.v_mean - r.v_std, r.v_mean + r.v_std))
+                .collect(),
+            markers: true,
+            colour: Some(k),
+            ..Series::default()
+        });
+        if let (Some(f), true) = (fit, arms.len() == 1) {
+            let last = rows.last().map_or(0.0, |r| f64::from(r.tap));
+            series.push(Series {
+                label: format!(
+                    "inverse-log fit: v_f = {:.4}, Δv = {:.4}, B = {:.3}, τ = {:.3}",
+                    f.v_final, f.delta_v, f.b, f.tau
+                ),
+                points: (0..=200)
+                    .map(|i| last * i as f64 / 200.0)
+                    .map(|n| (n, f.eval(n)))
+                    .collect(),
+                dashed: true,
+                colour: Some(6),
+                ..Series::default()
+            });
+        }
+    }
+    let m = arms.first().map_or(0, |a| a.0.realizations.len());
+    Plot {
+        title: if title.is_empty() {
+            format!(
+                "Bulk solids fraction, {} (M = {m})",
+                arms.iter()
+                    .map(|a| tap_title(&a.0.tap))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        } else {
+            title.to_string()
+        },
+        x_label: "tap n".into(),
+        y_label: "bulk solids fraction ⟨v⟩".into(),
+        series,
+        ..Plot::default()
+    }
+}
+
+fn profile_plot(arm: &Arm, profiles: &[(u32, Vec<f64>)], bin: f64) -> Plot {
+    let series: Vec<Series> = profiles
+        .iter()
+        .enumerate()
+        .map(|(k, (tap, nbar))| Series {
+            label: if *tap == 0 {
+                "poured (tap 0)".into()
+            } else {
+                format!("tap {tap}")
+            },
+            points: nbar
+                .iter()
+                .enumerate()
+                .map(|(i, n)| ((i as f64 + 0.5) * bin, *n))
+                .collect(),
+            colour: Some(k),
+            ..Series::default()
+        })
+        .collect();
+    let top = series
+        .iter()
+        .flat_map(|s| s.points.last().map(|p| p.0))
+        .fold(0.0, f64::max);
+    let marks = (0..)
+        .map(|k| 0.5 + k as f64 * LAYER_SPACING)
+        .take_while(|y| *y <= top)
+        .collect();
+    Plot {
+        title: format!(
+            "Density profile n̄(y/d), {} (M = {}, bins {} d)",
+            tap_title(&arm.tap),
+            arm.realizations.len(),
+            bin
+        ),
+        x_label: "height above the floor y/d".into(),
+        y_label: "fraction of centers n̄".into(),
+        series,
+        x_marks: marks,
+        x_marks_label: "close-packed layers y/d = 0.5 + k·√(2/3)".into(),
+    }
+}
+
+/// Writes every output of a run into `settings.out`: one arm directly there, several arms each
+/// in a subdirectory plus `compare.csv`, `compare.svg`, `final_v.csv` and `final_v.svg`.
+///
+/// # Errors
+/// A file that cannot be written.
+pub fn write_run(settings: &Settings, run: &Run) -> Result<Vec<PathBuf>, String> {
+    let out = &settings.out;
+    fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    if let [arm] = run.arms.as_slice() {
+        write_arm(out, settings, run, arm)?;
+        return Ok(vec![out.clone()]);
+    }
+    let mut written = Vec::new();
+    let mut results = Vec::new();
+    for arm in &run.arms {
+        let dir = out.join(arm.spec.label());
+        results.push(write_arm(&dir, settings, run, arm)?);
+        written.push(dir);
+    }
+    // compare.csv: every arm's ⟨v⟩ and σ side by side.
+    let labels: Vec<String> = run.arms.iter().map(|a| a.spec.label()).collect();
+    let mut csv = String::from("tap");
+    for l in &labels {
+        let _ = write!(csv, ",{l}_v_mean,{l}_v_std");
+    }
+    csv.push('\n');
+    let n = results.iter().map(|r| r.rows.len()).min().unwrap_or(0);
+    for t in 0..n {
+        let _ = write!(csv, "{t}");
+        for r in &results {
+            let _ = write!(csv, ",{},{}", r.rows[t].v_mean, r.rows[t].v_std);
+        }
+        csv.push('\n');
+    }
+    write(&out.join("compare.csv"), &csv)?;
+    let plotted: Vec<(&Arm, &[Row], Option<InverseLogFit>)> = run
+        .arms
+        .iter()
+        .zip(&results)
+        .map(|(a, r)| (a, r.rows.as_slice(), r.fit))
+        .collect();
+    write(&out.join("compare.svg"), &v_plot(&plotted, "").to_svg())?;
+
+    // final_v.csv: ⟨v⟩ at the last tap against the intensity (the paper's Fig. 4 inset).
+    let mut fin = String::from("arm,kind,intensity,tap,v_mean,v_std,fit_v_f\n");
+    for (arm, r) in run.arms.iter().zip(&results) {
+        let (kind, x) = match arm.tap {
+            Tap::Lift { gamma } => ("gamma", gamma),
+            Tap::Dilate { lambda } => ("lambda", lambda),
+        };
+        if let Some(last) = r.rows.last() {
+            let _ = writeln!(
+                fin,
+                "{},{kind},{x},{},{},{},{}",
+                arm.spec.label(),
+                last.tap,
+                last.v_mean,
+                last.v_std,
+                r.fit.map_or(String::new(), |f| f.v_final.to_string())
+            );
+        }
+    }
+    write(&out.join("final_v.csv"), &fin)?;
+    let gammas: Vec<(f64, &Row)> = run
+        .arms
+        .iter()
+        .zip(&results)
+        .filter_map(|(a, r)| match a.tap {
+            Tap::Lift { gamma } => r.rows.last().map(|row| (gamma, row)),
+            Tap::Dilate { .. } => None,
+        })
+        .collect();
+    if gammas.len() >= 2 {
+        let plot = Plot {
+            title: format!("⟨v⟩ after {} taps against γ", run.taps_done),
+            x_label: "tap intensity γ".into(),
+            y_label: "bulk solids fraction ⟨v⟩".into(),
+            series: vec![Series {
+                label: "⟨v⟩ ± σ".into(),
+                points: gammas.iter().map(|(g, r)| (*g, r.v_mean)).collect(),
+                band: gammas
+                    .iter()
+                    .map(|(g, r)| (*g, r.v_mean - r.v_std, r.v_mean + r.v_std))
+                    .collect(),
+                markers: true,
+                ..Series::default()
+            }],
+            ..Plot::default()
+        };
+        write(&out.join("final_v.svg"), &plot.to_svg())?;
+    }
+
+    // Top-level summary, with the equal-energy comparison when a γ and a λ arm run together.
+    let mut summary = study_json(settings, run);
+    let obj = summary.as_object_mut().expect("json! object");
+    obj.insert(
+        "arms".into(),
+        Value::Array(
+            run.arms
+                .iter()
+                .zip(&results)
+                .map(|(a, r)| {
+                    json!({
+                        "label": a.spec.label(),
+                        "tap": tap_json(&a.tap),
+                        "final_v_mean": r.rows.last().map(|x| x.v_mean),
+                        "final_v_std": r.rows.last().map(|x| x.v_std),
+                        "inverse_log_fit": fit_json(r.fit),
+                        "injected_energy_per_particle_mean": injected_energy(&a.tap, &r.rows),
+                    })
+                })
+                .collect(),
+        ),
+    );
+    let gamma = run.arms.iter().find_map(|a| match a.tap {
+        Tap::Lift { gamma } => Some(gamma),
+        Tap::Dilate { .. } => None,
+    });
+    if let Some(gamma) = gamma {
+        obj.insert(
+            "equal_energy".into(),
+            json!({
+                "rule": "lambda - 1 = gamma d / mean_height (PHYSICS.md §1)",
+                "gamma": gamma,
+                "poured_mean_height": run.poured_mean_height,
+                "lambda_from_mean_height": equal_energy_lambda(gamma, run.poured_mean_height),
+                "lambda_paper": PAPER_LAMBDA,
+            }),
+        );
+    }
+    write(
+        &out.join("summary.json"),
+        &(serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())? + "\n"),
+    )?;
+    Ok(written)
+}
+
+/// Mean potential energy a tap injects per particle, in m g d, over the taps run: γ for a lift,
+/// `(λ − 1) ȳ` (ȳ before the tap) for a dilation.
+fn injected_energy(tap: &Tap, rows: &[Row]) -> Option<f64> {
+    if rows.len() < 2 {
+        return None;
+    }
+    let before = &rows[..rows.len() - 1];
+    Some(match tap {
+        Tap::Lift { gamma } => *gamma,
+        Tap::Dilate { lambda } => {
+            before
+                .iter()
+                .map(|r| (lambda - 1.0) * r.mean_height)
+                .sum::<f64>()
+                / before.len() as f64
+        }
+    })
+}

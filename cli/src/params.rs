@@ -1,0 +1,354 @@
+//! Study parameters: the same keys as command-line flags and in a `--config` TOML file.
+//!
+//! Every field is optional so that the layers can be merged: flags override the file, the file
+//! overrides the preset, the preset overrides the defaults ([`Params::merge`]).
+
+use std::fmt;
+use std::path::PathBuf;
+use std::str::FromStr;
+
+use clap::{Args, ValueEnum};
+use serde::Deserialize;
+use tapsim_kernel::mc::{LateralAmplitude, SettleRule, Tap};
+
+/// A tap given as `gamma=0.25` (lift by γ d) or `lambda=1.025` (dilate by λ from the floor).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TapSpec {
+    /// Lift by γ d.
+    Gamma(f64),
+    /// Dilate by λ; `None` (written `lambda=auto`) means the λ that injects the same energy as
+    /// the run's γ-tap: `λ − 1 = γ d / ȳ` with ȳ the poured bed's mean center height.
+    Lambda(Option<f64>),
+}
+
+impl TapSpec {
+    /// A label usable as a directory name and a column prefix: `gamma_0.25`, `lambda_1.025`.
+    pub fn label(&self) -> String {
+        match self {
+            TapSpec::Gamma(g) => format!("gamma_{g}"),
+            TapSpec::Lambda(Some(l)) => format!("lambda_{l}"),
+            TapSpec::Lambda(None) => "lambda_auto".to_string(),
+        }
+    }
+
+    /// The kernel's tap, once an automatic λ is resolved.
+    pub fn kernel_tap(&self, auto_lambda: f64) -> Tap {
+        match *self {
+            TapSpec::Gamma(gamma) => Tap::Lift { gamma },
+            TapSpec::Lambda(l) => Tap::Dilate {
+                lambda: l.unwrap_or(auto_lambda),
+            },
+        }
+    }
+
+    /// Checks the intensity: γ > 0 and λ > 1, finite.
+    ///
+    /// # Errors
+    /// A message naming the bad value.
+    pub fn check(&self) -> Result<(), String> {
+        match *self {
+            TapSpec::Gamma(g) if !(g.is_finite() && g > 0.0) => {
+                Err(format!("--tap gamma={g}: γ must be a finite number > 0"))
+            }
+            TapSpec::Lambda(Some(l)) if !(l.is_finite() && l > 1.0) => {
+                Err(format!("--tap lambda={l}: λ must be a finite number > 1"))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+impl fmt::Display for TapSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            TapSpec::Gamma(g) => write!(f, "gamma={g}"),
+            TapSpec::Lambda(Some(l)) => write!(f, "lambda={l}"),
+            TapSpec::Lambda(None) => f.write_str("lambda=auto"),
+        }
+    }
+}
+
+impl FromStr for TapSpec {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (kind, value) = s
+            .split_once('=')
+            .ok_or_else(|| format!("expected gamma=VALUE or lambda=VALUE, got '{s}'"))?;
+        let number = |v: &str| {
+            v.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("'{v}' is not a number"))
+        };
+        let spec = match kind.trim() {
+            "gamma" => TapSpec::Gamma(number(value)?),
+            "lambda" if value.trim() == "auto" => TapSpec::Lambda(None),
+            "lambda" => TapSpec::Lambda(Some(number(value)?)),
+            other => return Err(format!("unknown tap kind '{other}' (use gamma or lambda)")),
+        };
+        spec.check().map_err(|e| {
+            // Drop the flag prefix: clap adds its own context.
+            e.split_once(": ").map_or(e.clone(), |(_, m)| m.to_string())
+        })?;
+        Ok(spec)
+    }
+}
+
+impl TryFrom<String> for TapSpec {
+    type Error = String;
+    fn try_from(s: String) -> Result<Self, String> {
+        s.parse()
+    }
+}
+
+impl<'de> Deserialize<'de> for TapSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        s.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+/// Settle rule (`--settle-rule`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RuleArg {
+    /// v and ȳ must both stop changing (default).
+    FractionAndHeight,
+    /// The paper's rule to the letter: v only.
+    FractionOnly,
+}
+
+impl From<RuleArg> for SettleRule {
+    fn from(r: RuleArg) -> Self {
+        match r {
+            RuleArg::FractionAndHeight => SettleRule::FractionAndHeight,
+            RuleArg::FractionOnly => SettleRule::FractionOnly,
+        }
+    }
+}
+
+/// Lateral amplitude of λ-taps (`--lateral-amplitude`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AmplitudeArg {
+    /// `A = (λ − 1) d` (default).
+    Uniform,
+    /// `A_i = (λ − 1) y_i`.
+    HeightProportional,
+}
+
+impl From<AmplitudeArg> for LateralAmplitude {
+    fn from(a: AmplitudeArg) -> Self {
+        match a {
+            AmplitudeArg::Uniform => LateralAmplitude::Uniform,
+            AmplitudeArg::HeightProportional => LateralAmplitude::HeightProportional,
+        }
+    }
+}
+
+/// A preset for one of the paper's figures (`--preset`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// Fig. 3: γ = 0.25 against λ = 1.025 at equal injected energy.
+    Fig3,
+    /// Fig. 4: ⟨v⟩(n) for γ = 0.1, 0.2, 0.25, and the final ⟨v⟩ for 0.1 ≤ γ ≤ 0.5 (the inset).
+    Fig4,
+    /// Fig. 5: density profiles of γ = 0.25 after 0, 50 and 250 taps.
+    Fig5,
+}
+
+/// Parses a count that must be a whole number ≥ 0 (so `-3` gets a clear message).
+fn count<T: FromStr>(s: &str) -> Result<T, String> {
+    s.trim()
+        .parse::<T>()
+        .map_err(|_| format!("expected a whole number ≥ 0, got '{s}'"))
+}
+
+fn number(s: &str) -> Result<f64, String> {
+    s.trim()
+        .parse::<f64>()
+        .map_err(|_| format!("expected a number, got '{s}'"))
+}
+
+/// Every key of a study. `None` means "not given at this layer".
+#[derive(Clone, Debug, Default, PartialEq, Args, Deserialize)]
+#[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
+pub struct Params {
+    /// Tap, `gamma=G` (lift by G d) or `lambda=L` (dilate by L); repeat for several arms.
+    #[arg(long, value_name = "KIND=VALUE", allow_negative_numbers = true)]
+    pub tap: Option<Vec<TapSpec>>,
+    /// Taps per realization (row 0 of taps.csv is the poured bed).
+    #[arg(long, value_parser = count::<u32>, allow_negative_numbers = true)]
+    pub taps: Option<u32>,
+    /// Realizations M of the ensemble; realization k uses stream k of the seed.
+    #[arg(long, value_parser = count::<u32>, allow_negative_numbers = true)]
+    pub realizations: Option<u32>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long, value_parser = count::<usize>, allow_negative_numbers = true)]
+    pub threads: Option<usize>,
+    /// Seed of the random streams.
+    #[arg(long, value_parser = count::<u64>, allow_negative_numbers = true)]
+    pub seed: Option<u64>,
+    /// Taps at which to write the realization-averaged density profile (default: first and last).
+    #[arg(long, value_delimiter = ',', value_parser = count::<u32>, allow_negative_numbers = true)]
+    pub profile_at: Option<Vec<u32>>,
+    /// Bin width of the density profile, in d.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub profile_bin: Option<f64>,
+    /// Output directory.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+
+    /// Number of spheres N.
+    #[arg(long, value_parser = count::<u32>, allow_negative_numbers = true)]
+    pub particles: Option<u32>,
+    /// Periodic box side along x, in d.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub box_x: Option<f64>,
+    /// Periodic box side along z, in d.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub box_z: Option<f64>,
+    /// Reduced inverse temperature β* = β m g d (`inf`: no uphill move is accepted).
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub beta: Option<f64>,
+    /// Gravity in units of m g (1 on, 0 off).
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub gravity: Option<f64>,
+    /// Maximum displacement δ at the start of the pour, in d.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub delta_pour: Option<f64>,
+    /// δ reset at the start of every tap, in d.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub delta_tap: Option<f64>,
+    /// A settle whose δ falls below this (in d) ends as frozen.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub delta_min: Option<f64>,
+    /// Whether δ adapts (true/false).
+    #[arg(long, value_name = "BOOL")]
+    pub adapt: Option<bool>,
+    /// Adaptation window in trials, stated for --reference-particles.
+    #[arg(long, value_parser = count::<u64>, allow_negative_numbers = true)]
+    pub adapt_interval: Option<u64>,
+    /// Adaptation factor, in (0, 1].
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub adapt_factor: Option<f64>,
+    /// Trials between samples of v in a settle, stated for --reference-particles.
+    #[arg(long, value_parser = count::<u64>, allow_negative_numbers = true)]
+    pub sample_interval: Option<u64>,
+    /// Scale both intervals by N / reference-particles (true/false).
+    #[arg(long, value_name = "BOOL")]
+    pub scale_intervals: Option<bool>,
+    /// The N the intervals are stated for.
+    #[arg(long, value_parser = count::<u32>, allow_negative_numbers = true)]
+    pub reference_particles: Option<u32>,
+    /// Convergence rule of a settle.
+    #[arg(long, value_enum)]
+    pub settle_rule: Option<RuleArg>,
+    /// A sample passes when |Δv| is below this.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub fraction_tolerance: Option<f64>,
+    /// ... and |Δȳ| below this, in d (rule fraction-and-height).
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub height_tolerance: Option<f64>,
+    /// Consecutive passing samples that end a settle.
+    #[arg(long, value_parser = count::<u32>, allow_negative_numbers = true)]
+    pub passes: Option<u32>,
+    /// Trial cap of one settle.
+    #[arg(long, value_parser = count::<u64>, allow_negative_numbers = true)]
+    pub max_trials: Option<u64>,
+    /// Packing fraction of the random placement that starts the pour, in (0, 0.3].
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub pour_fraction: Option<f64>,
+    /// Placement attempts allowed per particle in the pour.
+    #[arg(long, value_parser = count::<u32>, allow_negative_numbers = true)]
+    pub pour_attempts: Option<u32>,
+    /// Lateral perturbation amplitude of λ-taps.
+    #[arg(long, value_enum)]
+    pub lateral_amplitude: Option<AmplitudeArg>,
+    /// Height covered by the cell grid, in d (0: automatic).
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub grid_height: Option<f64>,
+    /// Slots per cell (0: automatic).
+    #[arg(long, value_parser = count::<u32>, allow_negative_numbers = true)]
+    pub cell_capacity: Option<u32>,
+    /// Bulk slab margin, in d: the slab is [margin, H_s − margin].
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub slab_margin: Option<f64>,
+    /// Contact tolerance ε of the coordination number.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub contact_tolerance: Option<f64>,
+}
+
+macro_rules! overlay {
+    ($top:ident, $low:ident; $($f:ident),* $(,)?) => {
+        Params { $($f: $top.$f.or($low.$f),)* }
+    };
+}
+
+impl Params {
+    /// `self` over `lower`: each key set here wins, the others come from `lower`.
+    pub fn merge(self, lower: Params) -> Params {
+        let (top, low) = (self, lower);
+        overlay!(top, low;
+            tap, taps, realizations, threads, seed, profile_at, profile_bin, out,
+            particles, box_x, box_z, beta, gravity, delta_pour, delta_tap, delta_min, adapt,
+            adapt_interval, adapt_factor, sample_interval, scale_intervals, reference_particles,
+            settle_rule, fraction_tolerance, height_tolerance, passes, max_trials, pour_fraction,
+            pour_attempts, lateral_amplitude, grid_height, cell_capacity, slab_margin,
+            contact_tolerance,
+        )
+    }
+
+    /// The defaults of a plain `tapsim study` (no preset): sized to finish in about a minute on
+    /// two cores (PHYSICS.md's paper bed, 2 realizations, 30 taps).
+    pub fn study_defaults() -> Params {
+        Params {
+            tap: Some(vec![TapSpec::Gamma(0.25)]),
+            taps: Some(30),
+            realizations: Some(2),
+            seed: Some(1),
+            profile_bin: Some(0.05),
+            out: Some(PathBuf::from("tapsim-out")),
+            ..Params::default()
+        }
+    }
+
+    /// The defaults of `tapsim compare`: γ = 0.25 against the paper's λ = 1.025.
+    pub fn compare_defaults() -> Params {
+        Params {
+            tap: Some(vec![TapSpec::Gamma(0.25), TapSpec::Lambda(Some(1.025))]),
+            taps: Some(15),
+            ..Params::study_defaults()
+        }
+    }
+
+    /// The keys a preset sets (README: "Presets").
+    pub fn preset(p: Preset) -> Params {
+        match p {
+            Preset::Fig3 => Params {
+                tap: Some(vec![TapSpec::Gamma(0.25), TapSpec::Lambda(Some(1.025))]),
+                taps: Some(100),
+                realizations: Some(4),
+                ..Params::default()
+            },
+            Preset::Fig4 => Params {
+                tap: Some(
+                    [0.1, 0.2, 0.25, 0.3, 0.4, 0.5]
+                        .into_iter()
+                        .map(TapSpec::Gamma)
+                        .collect(),
+                ),
+                taps: Some(100),
+                realizations: Some(2),
+                ..Params::default()
+            },
+            Preset::Fig5 => Params {
+                tap: Some(vec![TapSpec::Gamma(0.25)]),
+                taps: Some(250),
+                realizations: Some(4),
+                profile_at: Some(vec![0, 50, 250]),
+                ..Params::default()
+            },
+        }
+    }
+}
