@@ -201,23 +201,28 @@ fn read_config(path: &Path) -> Result<Params, Usage> {
     let text =
         fs::read_to_string(path).map_err(|e| Usage(format!("--config {}: {e}", path.display())))?;
     toml::from_str::<Params>(&text).map_err(|e| {
-        let line = e
-            .span()
-            .map(|s| text[..s.start.min(text.len())].lines().count().max(1));
-        let msg = e
-            .message()
+        let msg = e.message().lines().next().unwrap_or("invalid TOML");
+        let Some(span) = e.span() else {
+            return Usage(format!("--config {}: {msg}", path.display()));
+        };
+        let start = span.start.min(text.len());
+        let line = text[..start].matches('\n').count() + 1;
+        // Name the key when the error is about a value (`key = value` on that line).
+        let key = text
             .lines()
-            .next()
-            .unwrap_or("invalid TOML")
-            .to_string();
-        Usage(match line {
-            Some(l) => format!("--config {}: line {l}: {msg}", path.display()),
-            None => format!("--config {}: {msg}", path.display()),
+            .nth(line - 1)
+            .and_then(|l| l.split_once('='))
+            .map(|(k, _)| k.trim())
+            .filter(|k| !k.is_empty() && text[..start].ends_with(|c: char| c != '\n'));
+        Usage(match key {
+            Some(k) if !msg.contains(k) => {
+                format!("--config {}: line {line}, key `{k}`: {msg}", path.display())
+            }
+            _ => format!("--config {}: line {line}: {msg}", path.display()),
         })
     })
 }
 
-/// Names of the files a study writes (so `--force` replaces only those).
 fn ours(name: &str) -> bool {
     matches!(
         name,

@@ -6,6 +6,10 @@
 //! bounds, then a grid repeatedly shrunk around the best point. No derivative, no starting guess,
 //! and the result is a deterministic function of the data.
 
+/// Largest v_f allowed: the densest packing of equal spheres, π/(3√2). Data that only show
+/// logarithmic growth would otherwise send v_f (and Δv) off to infinity as B → 0.
+pub const V_FINAL_MAX: f64 = 0.740_480_489_693_061;
+
 /// Bounds of the search: B in [1e-3, 1e3], τ in [1e-2, 1e4] taps.
 const LN_B: (f64, f64) = (-6.907_755_278_982_137, 6.907_755_278_982_137);
 const LN_TAU: (f64, f64) = (-4.605_170_185_988_091, 9.210_340_371_976_184);
@@ -25,8 +29,12 @@ pub struct InverseLogFit {
     pub rms: f64,
     /// Points fitted.
     pub points: usize,
-    /// Whether B or τ ended at a bound of the search (the data do not pin them down).
+    /// Whether B or τ ended at a bound of the search, or v_f at [`V_FINAL_MAX`] (the data do not
+    /// pin them down; the curve may still describe the data well).
     pub at_bound: bool,
+    /// Whether τ exceeds ten times the last tap fitted: then `ln(1 + n/τ) ≈ n/τ` over the data
+    /// and only B/τ is determined, not B and τ apart.
+    pub tau_beyond_data: bool,
 }
 
 impl InverseLogFit {
@@ -80,6 +88,7 @@ pub fn fit_inverse_log(points: &[(f64, f64)]) -> Option<InverseLogFit> {
     let (b, tau) = (u.exp(), w.exp());
     let (_, v_final, delta_v) = solve(points, b, tau)?;
     let near = |x: f64, (lo, hi): (f64, f64)| x - lo < 1e-3 || hi - x < 1e-3;
+    let last = points.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
     Some(InverseLogFit {
         v_final,
         delta_v,
@@ -87,7 +96,8 @@ pub fn fit_inverse_log(points: &[(f64, f64)]) -> Option<InverseLogFit> {
         tau,
         rms: (sse / points.len() as f64).sqrt(),
         points: points.len(),
-        at_bound: near(u, LN_B) || near(w, LN_TAU),
+        at_bound: near(u, LN_B) || near(w, LN_TAU) || v_final >= V_FINAL_MAX,
+        tau_beyond_data: tau > 10.0 * last,
     })
 }
 
@@ -111,8 +121,19 @@ fn solve(points: &[(f64, f64)], b: f64, tau: f64) -> Option<(f64, f64, f64)> {
         return None;
     }
     // v ≈ v_f − Δv f  ⇒  slope −Δv.
-    let delta_v = -sfv / sff;
-    let v_final = mv + delta_v * mf;
+    let mut delta_v = -sfv / sff;
+    let mut v_final = mv + delta_v * mf;
+    if v_final > V_FINAL_MAX {
+        // The quadratic's constrained minimum lies on the bound: fit Δv alone with v_f fixed.
+        v_final = V_FINAL_MAX;
+        let (mut sfr, mut sf2) = (0.0, 0.0);
+        for &(n, v) in points {
+            let f = basis(n);
+            sfr += f * (v_final - v);
+            sf2 += f * f;
+        }
+        delta_v = sfr / sf2;
+    }
     let mut sse = 0.0;
     for &(n, v) in points {
         let r = v - (v_final - delta_v * basis(n));

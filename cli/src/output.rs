@@ -136,9 +136,16 @@ fn taps_csv(rows: &[Row]) -> String {
 fn profile_csv(bin: f64, nbar: &[f64]) -> String {
     let mut s = String::from("y_over_d,nbar\n");
     for (k, n) in nbar.iter().enumerate() {
-        let _ = writeln!(s, "{},{}", (k as f64 + 0.5) * bin, n);
+        let _ = writeln!(s, "{},{}", bin_center(k, bin), n);
     }
     s
+}
+
+/// Center of profile bin `k`, rounded to 12 decimals so `0.075` does not print as
+/// `0.07500000000000001`.
+fn bin_center(k: usize, bin: f64) -> f64 {
+    let c = (k as f64 + 0.5) * bin;
+    format!("{c:.12}").parse().unwrap_or(c)
 }
 
 /// Extended XYZ that OVITO and ASE read: a box of height `height` above the floor.
@@ -217,6 +224,7 @@ fn fit_json(fit: Option<InverseLogFit>) -> Value {
             "rms_residual": f.rms,
             "points": f.points,
             "at_search_bound": f.at_bound,
+            "tau_beyond_data": f.tau_beyond_data,
         }),
         None => Value::Null,
     }
@@ -380,8 +388,16 @@ fn v_plot(arms: &[(&Arm, &[Row], Option<InverseLogFit>)], title: &str) -> Plot {
             let last = rows.last().map_or(0.0, |r| f64::from(r.tap));
             series.push(Series {
                 label: format!(
-                    "inverse-log fit: v_f = {:.4}, Δv = {:.4}, B = {:.3}, τ = {:.3}",
-                    f.v_final, f.delta_v, f.b, f.tau
+                    "inverse-log fit: v_f = {:.4}, Δv = {:.4}, B = {:.3}, τ = {:.3}{}",
+                    f.v_final,
+                    f.delta_v,
+                    f.b,
+                    f.tau,
+                    if f.at_bound || f.tau_beyond_data {
+                        " (not pinned down by these taps)"
+                    } else {
+                        ""
+                    }
                 ),
                 points: (0..=200)
                     .map(|i| last * i as f64 / 200.0)
@@ -426,7 +442,7 @@ fn profile_plot(arm: &Arm, profiles: &[(u32, Vec<f64>)], bin: f64) -> Plot {
             points: nbar
                 .iter()
                 .enumerate()
-                .map(|(i, n)| ((i as f64 + 0.5) * bin, *n))
+                .map(|(i, n)| (bin_center(i, bin), *n))
                 .collect(),
             colour: Some(k),
             ..Series::default()
@@ -452,6 +468,7 @@ fn profile_plot(arm: &Arm, profiles: &[(u32, Vec<f64>)], bin: f64) -> Plot {
         series,
         x_marks: marks,
         x_marks_label: "close-packed layers y/d = 0.5 + k·√(2/3)".into(),
+        legend_right: true,
     }
 }
 

@@ -300,11 +300,11 @@ impl Params {
     }
 
     /// The defaults of a plain `tapsim study` (no preset): sized to finish in about a minute on
-    /// two cores (PHYSICS.md's paper bed, 2 realizations, 30 taps).
+    /// two cores (PHYSICS.md's paper bed, 2 realizations, 40 taps).
     pub fn study_defaults() -> Params {
         Params {
             tap: Some(vec![TapSpec::Gamma(0.25)]),
-            taps: Some(30),
+            taps: Some(40),
             realizations: Some(2),
             seed: Some(1),
             profile_bin: Some(0.05),
@@ -317,7 +317,7 @@ impl Params {
     pub fn compare_defaults() -> Params {
         Params {
             tap: Some(vec![TapSpec::Gamma(0.25), TapSpec::Lambda(Some(1.025))]),
-            taps: Some(15),
+            taps: Some(20),
             ..Params::study_defaults()
         }
     }

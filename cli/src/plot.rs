@@ -40,6 +40,8 @@ pub struct Plot {
     pub x_marks: Vec<f64>,
     /// Legend entry for the reference lines.
     pub x_marks_label: String,
+    /// Legend in the top right corner instead of the top left.
+    pub legend_right: bool,
 }
 
 const W: f64 = 760.0;
@@ -139,6 +141,7 @@ impl Plot {
                 );
             }
         }
+        let mut markers = String::new();
         for (k, series) in self.series.iter().enumerate() {
             let c = COLOURS[series.colour.unwrap_or(k) % COLOURS.len()];
             if !series.band.is_empty() {
@@ -178,8 +181,9 @@ impl Plot {
             );
             if series.markers && series.points.len() <= 400 {
                 for &(x, y) in &series.points {
+                    // Outside the clip group: a marker on the frame stays round.
                     let _ = writeln!(
-                        s,
+                        markers,
                         r#"<circle cx="{:.2}" cy="{:.2}" r="2.6" fill="{c}"/>"#,
                         px(x),
                         py(y)
@@ -188,6 +192,7 @@ impl Plot {
             }
         }
         let _ = writeln!(s, "</g>");
+        s.push_str(&markers);
         // Legend, top left inside the frame.
         let mut entries: Vec<(String, &str, bool, bool)> = self
             .series
@@ -210,7 +215,12 @@ impl Plot {
                         .map(|e| e.0.chars().count())
                         .max()
                         .unwrap_or(0) as f64;
-            let (lx, ly) = (pl + 12.0, pt + 10.0);
+            let lx = if self.legend_right {
+                pr - 12.0 - width
+            } else {
+                pl + 12.0
+            };
+            let ly = pt + 10.0;
             let _ = writeln!(
                 s,
                 r##"<rect x="{lx}" y="{ly}" width="{width:.1}" height="{}" fill="white" fill-opacity="0.85" stroke="#bbb"/>"##,

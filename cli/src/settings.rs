@@ -58,6 +58,35 @@ pub fn flag_of(field: ConfigField) -> &'static str {
     }
 }
 
+/// The value of a configuration field, as the user wrote it.
+fn value_of(field: ConfigField, c: &McConfig) -> String {
+    use ConfigField as F;
+    match field {
+        F::Particles => c.particles.to_string(),
+        F::BoxX => c.box_x.to_string(),
+        F::BoxZ => c.box_z.to_string(),
+        F::Beta => c.beta.to_string(),
+        F::Gravity => c.gravity.to_string(),
+        F::DeltaPour => c.delta_pour.to_string(),
+        F::DeltaTap => c.delta_tap.to_string(),
+        F::DeltaMin => c.delta_min.to_string(),
+        F::AdaptInterval => c.adapt_interval.to_string(),
+        F::AdaptFactor => c.adapt_factor.to_string(),
+        F::SampleInterval => c.sample_interval.to_string(),
+        F::FractionTolerance => c.fraction_tolerance.to_string(),
+        F::HeightTolerance => c.height_tolerance.to_string(),
+        F::Passes => c.passes.to_string(),
+        F::MaxTrials => c.max_trials.to_string(),
+        F::PourFraction => c.pour_fraction.to_string(),
+        F::PourAttempts => c.pour_attempts.to_string(),
+        F::GridHeight => c.grid_height.to_string(),
+        F::CellCapacity => c.cell_capacity.to_string(),
+        F::SlabMargin => c.measure.slab_margin.to_string(),
+        F::ContactTolerance => c.measure.contact_tolerance.to_string(),
+        F::ReferenceParticles => c.reference_particles.to_string(),
+    }
+}
+
 /// Memory the machine has available, in bytes, if known (Linux `MemAvailable`).
 fn available_memory() -> Option<u64> {
     let info = std::fs::read_to_string("/proc/meminfo").ok()?;
@@ -202,7 +231,7 @@ fn kernel_message(e: Error, mc: &McConfig) -> String {
             mc.particles
         ),
         Error::InvalidConfig(field) => {
-            format!("{}: value out of range ({e})", flag_of(field))
+            format!("{} {}: value out of range", flag_of(field), value_of(field, mc))
         }
         Error::BoxTooSmall => format!(
             "--box-x {} / --box-z {}: box too small for the cell list (each side needs at least 3 (1 + ε) d)",

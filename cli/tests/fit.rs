@@ -1,6 +1,6 @@
 //! The inverse-log fit recovers known parameters from synthetic data.
 
-use tapsim_cli::fit::{fit_inverse_log, InverseLogFit};
+use tapsim_cli::fit::{fit_inverse_log, InverseLogFit, V_FINAL_MAX};
 
 fn law(v_f: f64, dv: f64, b: f64, tau: f64, n: f64) -> f64 {
     v_f - dv / (1.0 + b * (1.0 + n / tau).ln())
@@ -77,6 +77,19 @@ fn noisy_data_fit_has_the_noise_level_and_follows_the_law() {
         worst < sigma,
         "fitted curve strays {worst} from the law (σ {sigma})"
     );
+}
+
+#[test]
+fn pure_logarithmic_growth_keeps_v_f_physical() {
+    // v = 0.57 + 0.004 ln(1 + n) is the law's B → 0 limit: unconstrained, v_f and Δv run off to
+    // infinity. The fit must cap v_f at close packing, say so, and still follow the data.
+    let pts: Vec<(f64, f64)> = (0..=30)
+        .map(|n| (f64::from(n), 0.57 + 0.004 * f64::from(n).ln_1p()))
+        .collect();
+    let f = fit_inverse_log(&pts).expect("fit");
+    assert!(f.v_final <= V_FINAL_MAX, "v_f {}", f.v_final);
+    assert!(f.at_bound, "a fit on a bound must say so: {f:?}");
+    assert!(f.rms < 2e-4, "rms {} (data span 0.0137)", f.rms);
 }
 
 #[test]
