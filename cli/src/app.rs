@@ -11,7 +11,7 @@ use std::sync::atomic::Ordering;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::output::{rows, write_run};
+use crate::output::{config_json, rows, write_run};
 use crate::params::{Params, Preset, TapSpec};
 use crate::run::{run, STOP};
 use crate::settings::Settings;
@@ -56,6 +56,9 @@ struct Common {
     /// No progress bar and no closing summary line.
     #[arg(long)]
     quiet: bool,
+    /// Check the input and print the resolved settings as JSON; run nothing, write nothing.
+    #[arg(long)]
+    dry_run: bool,
     #[command(flatten)]
     params: Params,
 }
@@ -123,13 +126,17 @@ where
             return ExitCode::from(EXIT_USAGE);
         }
     };
-    let (settings, quiet, force) = match prepare(cli.command) {
+    let (settings, quiet, force, dry_run) = match prepare(cli.command) {
         Ok(s) => s,
         Err(Usage(msg)) => {
             eprintln!("tapsim: {msg}");
             return ExitCode::from(EXIT_USAGE);
         }
     };
+    if dry_run {
+        println!("{}", settings_json(&settings));
+        return ExitCode::SUCCESS;
+    }
     if let Err(Usage(msg)) = check_out(&settings.out, force) {
         eprintln!("tapsim: {msg}");
         return ExitCode::from(EXIT_USAGE);
@@ -138,7 +145,7 @@ where
 }
 
 /// Resolves the layers of one subcommand into settings.
-fn prepare(command: Command) -> Result<(Settings, bool, bool), Usage> {
+fn prepare(command: Command) -> Result<(Settings, bool, bool, bool), Usage> {
     let (common, defaults, compare) = match command {
         Command::Study(a) => (a.common, Params::study_defaults(), None),
         Command::Compare(a) => {
@@ -194,7 +201,22 @@ fn prepare(command: Command) -> Result<(Settings, bool, bool), Usage> {
         params.tap = Some(vec![TapSpec::Gamma(g), TapSpec::Lambda(l)]);
     }
     let settings = Settings::resolve(params).map_err(Usage)?;
-    Ok((settings, common.quiet, common.force))
+    Ok((settings, common.quiet, common.force, common.dry_run))
+}
+
+/// The resolved settings, as `--dry-run` prints them.
+fn settings_json(s: &Settings) -> String {
+    let v = serde_json::json!({
+        "arms": s.arms.iter().map(TapSpec::to_string).collect::<Vec<_>>(),
+        "taps": s.taps,
+        "realizations": s.realizations,
+        "threads": s.threads,
+        "profile_at": s.profile_at,
+        "profile_bin": s.profile_bin,
+        "out": s.out.display().to_string(),
+        "configuration": config_json(&s.mc),
+    });
+    serde_json::to_string_pretty(&v).unwrap_or_default()
 }
 
 fn read_config(path: &Path) -> Result<Params, Usage> {

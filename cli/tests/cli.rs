@@ -508,3 +508,66 @@ fn help_and_version_exit_0() {
         assert!(!o.stdout.is_empty());
     }
 }
+
+fn dry_run(args: &[&str]) -> Value {
+    let o = tapsim(args);
+    ok(&o);
+    serde_json::from_slice(&o.stdout).expect("--dry-run prints JSON")
+}
+
+#[test]
+fn presets_set_the_papers_studies_and_layers_stack_in_order() {
+    let s = dry_run(&["study", "--dry-run"]);
+    assert_eq!(s["arms"], serde_json::json!(["gamma=0.25"]));
+    assert_eq!(
+        (s["taps"].as_u64(), s["realizations"].as_u64()),
+        (Some(40), Some(2))
+    );
+    assert_eq!(s["configuration"]["particles"], 3456);
+    let s = dry_run(&["compare", "--dry-run"]);
+    assert_eq!(s["arms"], serde_json::json!(["gamma=0.25", "lambda=1.025"]));
+    let s = dry_run(&["study", "--preset", "fig3", "--dry-run"]);
+    assert_eq!(s["arms"], serde_json::json!(["gamma=0.25", "lambda=1.025"]));
+    assert_eq!(
+        (s["taps"].as_u64(), s["realizations"].as_u64()),
+        (Some(100), Some(4))
+    );
+    let s = dry_run(&["study", "--preset", "fig4", "--dry-run"]);
+    assert_eq!(s["arms"].as_array().unwrap().len(), 6);
+    assert_eq!(s["arms"][0], "gamma=0.1");
+    assert_eq!(s["arms"][5], "gamma=0.5");
+    let s = dry_run(&["study", "--preset", "fig5", "--dry-run"]);
+    assert_eq!(s["taps"], 250);
+    assert_eq!(s["profile_at"], serde_json::json!([0, 50, 250]));
+
+    // defaults < preset < file < flags.
+    let root = scratch("layers");
+    let file = root.join("f.toml");
+    fs::write(&file, "realizations = 3\ntaps = 260\nseed = 5\n").unwrap();
+    let s = dry_run(&[
+        "study",
+        "--preset",
+        "fig5",
+        "--config",
+        file.to_str().unwrap(),
+        "--seed",
+        "6",
+        "--dry-run",
+    ]);
+    assert_eq!(
+        s["profile_at"],
+        serde_json::json!([0, 50, 250]),
+        "from the preset"
+    );
+    assert_eq!(s["realizations"], 3, "the file over the preset");
+    assert_eq!(s["taps"], 260, "the file over the preset");
+    assert_eq!(s["configuration"]["seed"], 6, "the flag over the file");
+    let s = dry_run(&["compare", "--lambda", "auto", "--gamma", "0.3", "--dry-run"]);
+    assert_eq!(s["arms"], serde_json::json!(["gamma=0.3", "lambda=auto"]));
+    // A dry run writes nothing, even into a non-empty --out.
+    let out = root.join("out");
+    fs::create_dir_all(&out).unwrap();
+    fs::write(out.join("keep"), "x").unwrap();
+    dry_run(&["study", "--out", out.to_str().unwrap(), "--dry-run"]);
+    assert_eq!(fs::read_dir(&out).unwrap().count(), 1);
+}
