@@ -319,6 +319,17 @@ fn execute(settings: &Settings, quiet: bool) -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
+    if result.arms.iter().all(|a| rows(a).is_empty()) {
+        // Not even the pour finished: there is nothing to write.
+        eprintln!(
+            "tapsim: {}",
+            result
+                .failure
+                .as_deref()
+                .unwrap_or("stopped before the pour ended")
+        );
+        return ExitCode::FAILURE;
+    }
     if let Err(e) = write_run(settings, &result) {
         eprintln!("tapsim: {e}");
         return ExitCode::FAILURE;

@@ -169,6 +169,13 @@ pub fn run(settings: &Settings, progress: bool) -> Result<Run, String> {
     let poured = pool.install(|| {
         sims.par_iter_mut().try_for_each(|s| {
             let p = s.mc.pour().map_err(|e| format!("pour: {e}"))?;
+            if p.outcome == Outcome::PlacementFailed {
+                return Err(format!(
+                    "pour: placed only {} of {} particles without overlap (raise --pour-attempts or lower --pour-fraction)",
+                    p.placed,
+                    s.mc.config().particles
+                ));
+            }
             s.record(p.trials, p.outcome)?;
             if wants_profile(0) {
                 s.profile(0, bin)?;

@@ -571,3 +571,17 @@ fn presets_set_the_papers_studies_and_layers_stack_in_order() {
     dry_run(&["study", "--out", out.to_str().unwrap(), "--dry-run"]);
     assert_eq!(fs::read_dir(&out).unwrap().count(), 1);
 }
+
+#[test]
+fn a_failed_pour_exits_1_with_the_reason_and_writes_nothing() {
+    // One placement attempt per particle cannot place 200 spheres at packing fraction 0.3.
+    let out = scratch("pourfail").join("out");
+    let o = study(&out, &["--pour-attempts", "1", "--pour-fraction", "0.3"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("pour") && err.contains("--pour-attempts"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}
