@@ -388,13 +388,13 @@ fn v_plot(arms: &[(&Arm, &[Row], Option<InverseLogFit>)], title: &str) -> Plot {
             let last = rows.last().map_or(0.0, |r| f64::from(r.tap));
             series.push(Series {
                 label: format!(
-                    "inverse-log fit: v_f = {:.4}, Δv = {:.4}, B = {:.3}, τ = {:.3}{}",
+                    "fit v_f {:.4}, Δv {:.4}, B {:.3}, τ {:.3}{}",
                     f.v_final,
                     f.delta_v,
                     f.b,
                     f.tau,
                     if f.at_bound || f.tau_beyond_data {
-                        " (not pinned down by these taps)"
+                        " (B, τ not pinned down)"
                     } else {
                         ""
                     }
@@ -468,7 +468,6 @@ fn profile_plot(arm: &Arm, profiles: &[(u32, Vec<f64>)], bin: f64) -> Plot {
         series,
         x_marks: marks,
         x_marks_label: "close-packed layers y/d = 0.5 + k·√(2/3)".into(),
-        legend_right: true,
     }
 }
 

@@ -40,8 +40,6 @@ pub struct Plot {
     pub x_marks: Vec<f64>,
     /// Legend entry for the reference lines.
     pub x_marks_label: String,
-    /// Legend in the top right corner instead of the top left.
-    pub legend_right: bool,
 }
 
 const W: f64 = 760.0;
@@ -193,7 +191,7 @@ impl Plot {
         }
         let _ = writeln!(s, "</g>");
         s.push_str(&markers);
-        // Legend, top left inside the frame.
+        // Legend inside the frame, in the emptiest corner.
         let mut entries: Vec<(String, &str, bool, bool)> = self
             .series
             .iter()
@@ -215,16 +213,41 @@ impl Plot {
                         .map(|e| e.0.chars().count())
                         .max()
                         .unwrap_or(0) as f64;
-            let lx = if self.legend_right {
-                pr - 12.0 - width
-            } else {
-                pl + 12.0
+            let width = width.min(pr - pl - 24.0);
+            let height = 10.0 + 20.0 * entries.len() as f64;
+            // The corner whose box covers the fewest data points (ties: top left first).
+            let pixels: Vec<(f64, f64)> = self
+                .series
+                .iter()
+                .flat_map(|se| {
+                    se.points
+                        .iter()
+                        .copied()
+                        .chain(se.band.iter().flat_map(|b| [(b.0, b.1), (b.0, b.2)]))
+                })
+                .map(|(x, y)| (px(x), py(y)))
+                .collect();
+            let corners = [
+                (pl + 12.0, pt + 10.0),
+                (pr - 12.0 - width, pt + 10.0),
+                (pr - 12.0 - width, pb - 10.0 - height),
+                (pl + 12.0, pb - 10.0 - height),
+            ];
+            let covered = |&(x, y): &(f64, f64)| {
+                pixels
+                    .iter()
+                    .filter(|p| p.0 >= x - 4.0 && p.0 <= x + width + 4.0)
+                    .filter(|p| p.1 >= y - 4.0 && p.1 <= y + height + 4.0)
+                    .count()
             };
-            let ly = pt + 10.0;
+            let (lx, ly) = corners
+                .iter()
+                .min_by_key(|c| covered(c))
+                .copied()
+                .unwrap_or(corners[0]);
             let _ = writeln!(
                 s,
-                r##"<rect x="{lx}" y="{ly}" width="{width:.1}" height="{}" fill="white" fill-opacity="0.85" stroke="#bbb"/>"##,
-                10.0 + 20.0 * entries.len() as f64
+                r##"<rect x="{lx:.1}" y="{ly:.1}" width="{width:.1}" height="{height}" fill="white" fill-opacity="0.85" stroke="#bbb"/>"##
             );
             for (i, (text, c, dashed, band)) in entries.iter().enumerate() {
                 let y = ly + 18.0 + 20.0 * i as f64;
