@@ -308,6 +308,26 @@ fn compare_writes_both_arms_one_table_and_the_equal_energy_lambda() {
     assert!((lambda - (1.0 + 0.25 / ybar)).abs() < 1e-15);
     assert_eq!(e["lambda_paper"], 1.025);
     assert!(read(&out.join("compare.svg")).contains("λ = 1.025"));
+    let fin = read(&out.join("final_v.csv"));
+    let lines: Vec<&str> = fin.lines().collect();
+    assert_eq!(lines[0], "arm,kind,intensity,tap,v_mean,v_std,fit_v_f");
+    assert_eq!(lines.len(), 3);
+    assert!(
+        lines[1].starts_with("gamma_0.25,gamma,0.25,2,"),
+        "{}",
+        lines[1]
+    );
+    assert!(
+        lines[2].starts_with("lambda_1.025,lambda,1.025,2,"),
+        "{}",
+        lines[2]
+    );
+    let last: Vec<&str> = lines[1].split(',').collect();
+    assert_eq!(
+        last[4].parse::<f64>().unwrap(),
+        rows[2][1],
+        "final_v.csv agrees with compare.csv"
+    );
     // The same injected energy per particle, by construction, with λ = auto.
     let auto = scratch("compare-auto").join("out");
     ok(&tapsim(&[
