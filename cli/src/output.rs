@@ -296,11 +296,16 @@ pub fn write_arm(
             &profile_csv(settings.profile_bin, nbar),
         )?;
     }
-    let height = settings_grid_height(settings);
     for (k, r) in arm.realizations.iter().enumerate() {
         write(
             &dir.join(format!("final_{k}.xyz")),
-            &xyz(&r.positions, &settings.mc, height, run.taps_done, k),
+            &xyz(
+                &r.positions,
+                &settings.mc,
+                run.grid_height,
+                run.taps_done,
+                k,
+            ),
         )?;
     }
     let points: Vec<(f64, f64)> = rows.iter().map(|r| (f64::from(r.tap), r.v_mean)).collect();
@@ -343,19 +348,6 @@ pub fn write_arm(
         &profile_plot(arm, &profiles, settings.profile_bin).to_svg(),
     )?;
     Ok(ArmOutput { rows, fit })
-}
-
-/// The XYZ box height: the cell grid's (which holds every particle of a settled bed).
-fn settings_grid_height(settings: &Settings) -> f64 {
-    let c = &settings.mc;
-    if c.grid_height > 0.0 {
-        return c.grid_height;
-    }
-    let pour = 0.5
-        + f64::from(c.particles) * std::f64::consts::PI
-            / 6.0
-            / (c.box_x * c.box_z * c.pour_fraction);
-    pour + 2.0
 }
 
 fn tap_title(tap: &Tap) -> String {

@@ -75,6 +75,8 @@ pub struct Run {
     pub failure: Option<String>,
     /// Mean center height of the poured beds (realization average), in d.
     pub poured_mean_height: f64,
+    /// Height the kernel's cell grid covers, in d (the box height of the XYZ files).
+    pub grid_height: f64,
     /// Wall time of the run.
     pub elapsed: Duration,
 }
@@ -232,6 +234,7 @@ pub fn run(settings: &Settings, progress: bool) -> Result<Run, String> {
     }
     bar.finish_and_clear();
 
+    let grid_height = sims.first().map_or(0.0, |s| s.mc.grid_height());
     let mut arms: Vec<Arm> = settings
         .arms
         .iter()
@@ -262,6 +265,7 @@ pub fn run(settings: &Settings, progress: bool) -> Result<Run, String> {
         interrupted,
         failure,
         poured_mean_height,
+        grid_height,
         elapsed: start.elapsed(),
     })
 }
