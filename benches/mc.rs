@@ -1,0 +1,208 @@
+//! Criterion benches of the Monte Carlo kernel (issue 6): trial-move throughput, its scaling with
+//! N, the cost of one tap, and the measures. Fixed seeds; every bed is built once, outside the
+//! timed part. See `benches/README.md` for how to run them and the latest figures.
+
+use std::hint::black_box;
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use tapsim_kernel::mc::{Mc, McConfig, Tap};
+use tapsim_kernel::measure;
+
+/// Trial moves per timed iteration of the trial-move benches.
+const TRIALS: u64 = 100_000;
+
+/// δ on the paper bed at β* = ∞: the median δ of a γ = 0.25 tap's settle. With adaptation every
+/// 10⁴ trials at factor 0.995 and acceptance always below ½ at β* = ∞, δ(t) = 0.1 · 0.995^(t/10⁴);
+/// the settle takes 1.6×10⁷ trials, so half its trials run at δ ≤ δ(8×10⁶) ≈ 1.8×10⁻³.
+const PAPER_DELTA: f64 = 0.0018;
+
+/// β* of the reference codes' workload.
+const ANCHOR_BETA: f64 = 10.0;
+
+/// δ that gives acceptance ≈ 0.15 at β* = 10 on the poured paper bed (measured: 0.13 at δ = 0.02,
+/// 0.23 at δ = 0.01).
+const ANCHOR_DELTA: f64 = 0.017;
+
+/// Beds shared by every bench, built once.
+struct Beds {
+    /// The poured paper bed (N = 3456, 12 d × 12 d, seed 1).
+    poured: Vec<[f64; 3]>,
+    /// The poured bed after three γ = 0.25 taps.
+    tapped: Vec<[f64; 3]>,
+    /// A poured bed of N = 1000 in a √(1000/3456) · 12 d square box: as deep as the paper bed.
+    small: (f64, Vec<[f64; 3]>),
+}
+
+fn beds() -> &'static Beds {
+    static BEDS: OnceLock<Beds> = OnceLock::new();
+    BEDS.get_or_init(|| {
+        let t = Instant::now();
+        let mut mc = tapsim_suite::new_mc(&McConfig::default()).expect("paper config");
+        mc.pour().expect("pour");
+        let poured = mc.positions().to_vec();
+        let v_poured = mc.measure().expect("bed").bed.bulk_fraction;
+        for _ in 0..3 {
+            mc.tap(Tap::Lift { gamma: 0.25 }).expect("tap");
+        }
+        let tapped = mc.positions().to_vec();
+        let v_tapped = mc.measure().expect("bed").bed.bulk_fraction;
+        let side = 12.0 * (1000.0f64 / 3456.0).sqrt();
+        let cfg = McConfig {
+            particles: 1000,
+            box_x: side,
+            box_z: side,
+            ..McConfig::default()
+        };
+        let mut small = tapsim_suite::new_mc(&cfg).expect("small config");
+        small.pour().expect("pour");
+        eprintln!(
+            "beds built in {:.1} s: poured v = {v_poured:.4}, tapped v = {v_tapped:.4}",
+            t.elapsed().as_secs_f64()
+        );
+        Beds {
+            poured,
+            tapped,
+            small: (side, small.positions().to_vec()),
+        }
+    })
+}
+
+/// `bed` (in a `side` × `side` box) tiled `kx` × `kz` times: the box is periodic in x and z, so
+/// the tiling has no overlap and the same depth.
+fn tile(side: f64, bed: &[[f64; 3]], kx: u32, kz: u32) -> Vec<[f64; 3]> {
+    let mut out = Vec::with_capacity(bed.len() * (kx * kz) as usize);
+    for a in 0..kx {
+        for b in 0..kz {
+            let (ox, oz) = (f64::from(a) * side, f64::from(b) * side);
+            out.extend(bed.iter().map(|p| [p[0] + ox, p[1], p[2] + oz]));
+        }
+    }
+    out
+}
+
+/// A simulation over `bed` that runs trial moves at a fixed `delta` and `beta` for ever: a settle
+/// (begun by a negligible lift) with adaptation off that can neither converge nor reach its cap.
+fn runner(bed: &[[f64; 3]], box_x: f64, box_z: f64, beta: f64, delta: f64) -> Mc<'static> {
+    let cfg = McConfig {
+        particles: bed.len() as u32,
+        box_x,
+        box_z,
+        beta,
+        adapt: false,
+        delta_tap: delta,
+        fraction_tolerance: f64::MIN_POSITIVE,
+        height_tolerance: f64::MIN_POSITIVE,
+        max_trials: u64::MAX,
+        ..McConfig::default()
+    };
+    let mut mc = tapsim_suite::new_mc(&cfg).expect("runner config");
+    mc.set_positions(bed).expect("valid bed");
+    mc.begin_tap(Tap::Lift { gamma: 1e-12 }).expect("settle");
+    mc
+}
+
+fn run(mc: &mut Mc<'_>) {
+    let p = mc.advance(TRIALS).expect("trials");
+    debug_assert!(!p.done());
+    black_box(p);
+}
+
+fn mc_trial(c: &mut Criterion) {
+    let beds = beds();
+    let mut g = c.benchmark_group("mc_trial");
+    g.throughput(Throughput::Elements(TRIALS))
+        .sample_size(30)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(4));
+    let mut paper = runner(&beds.poured, 12.0, 12.0, f64::INFINITY, PAPER_DELTA);
+    g.bench_function("paper", |b| b.iter(|| run(&mut paper)));
+    let mut tapped = runner(&beds.tapped, 12.0, 12.0, f64::INFINITY, PAPER_DELTA);
+    g.bench_function("paper_tapped", |b| b.iter(|| run(&mut tapped)));
+    let mut anchor = runner(&beds.poured, 12.0, 12.0, ANCHOR_BETA, ANCHOR_DELTA);
+    g.bench_function("anchor", |b| b.iter(|| run(&mut anchor)));
+    g.finish();
+}
+
+fn mc_scaling(c: &mut Criterion) {
+    let (side, small) = &beds().small;
+    let mut g = c.benchmark_group("mc_scaling");
+    g.throughput(Throughput::Elements(TRIALS))
+        .sample_size(20)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(4));
+    // N = 1000 · kx · kz: 10³, 10⁴, 10⁵, 10⁶.
+    for (kx, kz) in [(1u32, 1u32), (2, 5), (10, 10), (25, 40)] {
+        let bed = tile(*side, small, kx, kz);
+        let (bx, bz) = (side * f64::from(kx), side * f64::from(kz));
+        let mut mc = runner(&bed, bx, bz, ANCHOR_BETA, ANCHOR_DELTA);
+        drop(bed);
+        let n = u64::from(kx * kz) * 1000;
+        g.bench_with_input(BenchmarkId::new("anchor", n), &n, |b, _| {
+            b.iter(|| run(&mut mc))
+        });
+    }
+    g.finish();
+}
+
+fn mc_tap(c: &mut Criterion) {
+    let beds = beds();
+    let mut mc = tapsim_suite::new_mc(&McConfig::default()).expect("paper config");
+    let mut g = c.benchmark_group("mc_tap");
+    g.throughput(Throughput::Elements(1))
+        .sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(12));
+    let mut trials = (0u64, 0u64);
+    g.bench_function("gamma_0.25", |b| {
+        b.iter_custom(|iters| {
+            let mut spent = Duration::ZERO;
+            for _ in 0..iters {
+                mc.set_positions(&beds.poured).expect("valid bed");
+                let t = Instant::now();
+                let p = mc.tap(Tap::Lift { gamma: 0.25 }).expect("tap");
+                spent += t.elapsed();
+                trials.0 += p.trials;
+                trials.1 += 1;
+            }
+            spent
+        })
+    });
+    g.finish();
+    if trials.1 > 0 {
+        eprintln!(
+            "mc_tap/gamma_0.25: {:.3e} trials per tap (mean of {})",
+            trials.0 as f64 / trials.1 as f64,
+            trials.1
+        );
+    }
+}
+
+fn measures(c: &mut Criterion) {
+    let beds = beds();
+    let mut mc = tapsim_suite::new_mc(&McConfig::default()).expect("paper config");
+    mc.set_positions(&beds.poured).expect("valid bed");
+    let world = *mc.world();
+    let (cx, cz) = measure::columns(&world);
+    let mut scratch = vec![0.0; cx * cz];
+    let mut out = vec![0.0; mc.profile_len(0.25).expect("bed")];
+    let mut g = c.benchmark_group("measure");
+    g.sample_size(30).measurement_time(Duration::from_secs(3));
+    g.bench_function("bulk_fraction", |b| {
+        b.iter(|| {
+            let hs = measure::surface_height(&world, &beds.poured, &mut scratch);
+            black_box(measure::slab_fraction(&world, &beds.poured, 2.0, hs - 2.0))
+        })
+    });
+    g.bench_function("bed_with_coordination", |b| {
+        b.iter(|| black_box(mc.measure().expect("bed")))
+    });
+    g.bench_function("profile", |b| {
+        b.iter(|| black_box(mc.profile(0.25, &mut out).expect("profile")))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, mc_trial, mc_scaling, mc_tap, measures);
+criterion_main!(benches);
