@@ -73,25 +73,28 @@ fn hard_sphere_scenario() -> (u64, Vec<[f64; 3]>) {
     (h.0, poured)
 }
 
-/// The poured bed at β* = 10 with a fixed δ = 0.05 (adaptation off), through a γ = 0.25 tap capped
-/// at 2×10⁶ trials: exercises the Metropolis draw for uphill moves.
+/// The poured bed at β* = 10 with a fixed δ (adaptation off), through a γ = 0.25 tap capped at
+/// 2×10⁶ trials: exercises the Metropolis draw for uphill moves. δ = 0.05 and δ = 0.017 (the
+/// anchor workload's δ, small enough for the neighbour lists).
 fn finite_beta_scenario(poured: &[[f64; 3]]) -> u64 {
-    let cfg = McConfig {
-        particles: 500,
-        box_x: 6.0,
-        box_z: 6.0,
-        beta: 10.0,
-        adapt: false,
-        delta_tap: 0.05,
-        max_trials: 2_000_000,
-        seed: 12,
-        ..McConfig::default()
-    };
-    let mut mc = tapsim_suite::new_mc(&cfg).expect("valid config");
-    mc.set_positions(poured).expect("poured bed is valid");
     let mut h = Fnv::new();
-    let p = mc.tap(Tap::Lift { gamma: 0.25 }).expect("tap");
-    fold(&mut h, &mut mc, &p);
+    for (delta, seed) in [(0.05, 12), (0.017, 13)] {
+        let cfg = McConfig {
+            particles: 500,
+            box_x: 6.0,
+            box_z: 6.0,
+            beta: 10.0,
+            adapt: false,
+            delta_tap: delta,
+            max_trials: 2_000_000,
+            seed,
+            ..McConfig::default()
+        };
+        let mut mc = tapsim_suite::new_mc(&cfg).expect("valid config");
+        mc.set_positions(poured).expect("poured bed is valid");
+        let p = mc.tap(Tap::Lift { gamma: 0.25 }).expect("tap");
+        fold(&mut h, &mut mc, &p);
+    }
     h.0
 }
 
@@ -101,7 +104,7 @@ fn trial_path_is_bit_identical_to_e480e39() {
     let finite = finite_beta_scenario(&poured);
     println!("hard-sphere digest {hard:#018x}, finite-beta digest {finite:#018x}");
     const HARD: u64 = 0xd8ab_d219_023f_42fb;
-    const FINITE: u64 = 0x6cfc_c7c1_245a_698b;
+    const FINITE: u64 = 0xe18d_be25_34f3_fe2a;
     assert_eq!(
         (hard, finite),
         (HARD, FINITE),

@@ -85,6 +85,18 @@ impl GridDims {
         (ix, iy, iz)
     }
 
+    /// Periodic side along x.
+    #[inline]
+    pub fn lx(&self) -> f64 {
+        self.lx
+    }
+
+    /// Periodic side along z.
+    #[inline]
+    pub fn lz(&self) -> f64 {
+        self.lz
+    }
+
     /// Index of the cell with coordinates `(ix, iy, iz)`.
     #[inline]
     pub fn index(&self, ix: u32, iy: u32, iz: u32) -> usize {

@@ -94,10 +94,71 @@ impl<'a> SlotCells<'a> {
         self.slot_of[i] = s as u32;
     }
 
+    /// Whether the grid has at least 5 cells along x and z: then the ±2 cells around a point are
+    /// distinct and [`SlotCells::blocks`] can decide.
+    #[inline]
+    pub(crate) fn wide_enough(&self) -> bool {
+        self.dims.nx >= 5 && self.dims.nz >= 5
+    }
+
+    /// Calls `f(j)` for every particle in the cells that come within `reach` (at most 2 d) of `p`,
+    /// so for at least every particle within `reach` of `p`. Needs [`wide_enough`].
+    ///
+    /// [`wide_enough`]: SlotCells::wide_enough
+    pub(crate) fn for_each_within(&self, p: &[f64; 3], reach: f64, mut f: impl FnMut(usize)) {
+        let d = &self.dims;
+        let (ix, iy, iz) = d.coords(p);
+        // Gaps from p to the cells at offsets −2..=2 along an axis (0 for its own cell). Rounding
+        // of these is ~10⁻¹⁵ d; callers pass a reach with a margin far above that.
+        let gaps = |x: f64, i: u32, s: f64| {
+            let lo = x - f64::from(i) * s;
+            let hi = f64::from(i + 1) * s - x;
+            [lo + s, lo, 0.0, hi, hi + s].map(|g: f64| g.max(0.0) * g.max(0.0))
+        };
+        let (gx, gy, gz) = (
+            gaps(p[0], ix, d.sx),
+            gaps(p[1], iy, d.sy),
+            gaps(p[2], iz, d.sz),
+        );
+        let reach2 = reach * reach;
+        let wrap = |i: u32, k: u32, n: u32| (i + n + k - 2) % n;
+        for ky in 0..5u32 {
+            let jy = iy + ky;
+            if jy < 2 || jy - 2 >= d.ny || gy[ky as usize] >= reach2 {
+                continue;
+            }
+            for kz in 0..5u32 {
+                let gyz = gy[ky as usize] + gz[kz as usize];
+                if gyz >= reach2 {
+                    continue;
+                }
+                let jz = wrap(iz, kz, d.nz);
+                for kx in 0..5u32 {
+                    if gyz + gx[kx as usize] >= reach2 {
+                        continue;
+                    }
+                    let c = d.index(wrap(ix, kx, d.nx), jy - 2, jz);
+                    let base = c * self.capacity;
+                    for &j in &self.ids[base..base + self.count[c] as usize] {
+                        f(j as usize);
+                    }
+                }
+            }
+        }
+    }
+
     /// Whether a sphere at `p` would overlap any particle other than `skip` (distance < d, with
     /// d = 1).
     #[inline]
     pub(crate) fn overlaps(&self, skip: usize, p: &[f64; 3]) -> bool {
+        self.overlapper(skip, p).is_some()
+    }
+
+    /// A particle other than `skip` that a sphere at `p` would overlap, if any: the first one found
+    /// by [`SlotCells::overlaps`]' search, so `overlapper(..).is_some() == overlaps(..)`.
+    #[inline]
+    pub(crate) fn overlapper(&self, skip: usize, p: &[f64; 3]) -> Option<usize> {
+        let mut hit = None;
         self.dims.for_each_neighbour(p, |n| {
             let base = n.cell * self.capacity;
             let end = base + self.count[n.cell] as usize;
@@ -107,10 +168,54 @@ impl<'a> SlotCells<'a> {
                 let dy = q[1] - p[1];
                 let dz = q[2] + n.shift_z - p[2];
                 if dx * dx + dy * dy + dz * dz < 1.0 && j as usize != skip {
+                    hit = Some(j as usize);
                     return true;
                 }
             }
             false
-        })
+        });
+        hit
+    }
+
+    /// Whether the sphere at `q` (particle `j`, not the one moving) blocks a sphere at `p` in the
+    /// sense of [`SlotCells::overlaps`]: `q` lies in one of the 27 cells around `p` and the
+    /// distance, computed with that cell's shift exactly as the cell search computes it, is < 1.
+    /// A `true` here therefore implies `overlaps(..)`; a `false` says nothing.
+    #[inline]
+    pub(crate) fn blocks(&self, q: &[f64; 3], p: &[f64; 3]) -> bool {
+        // With at least 5 cells a side, the minimum-image shift of a point in a neighbour cell is
+        // the cell's own shift with a margin of half a cell; smaller grids do without the shortcut.
+        if !self.wide_enough() {
+            return false;
+        }
+        let (lx, lz) = (self.dims.lx(), self.dims.lz());
+        let shift = |d: f64, l: f64| {
+            if d > 0.5 * l {
+                -l
+            } else if d < -0.5 * l {
+                l
+            } else {
+                0.0
+            }
+        };
+        let sx = shift(q[0] - p[0], lx);
+        let sz = shift(q[2] - p[2], lz);
+        let dx = q[0] + sx - p[0];
+        let dy = q[1] - p[1];
+        let dz = q[2] + sz - p[2];
+        let r2 = dx * dx + dy * dy + dz * dz;
+        if r2 >= 1.0 {
+            return false;
+        }
+        // Closer than 1 − 10⁻¹⁰ (cells are at least 1 wide): the cell coordinates of p and q, even
+        // as rounded, differ by at most one on every axis, so the cell search looks at q's cell.
+        if r2 < 1.0 - 2e-10 {
+            return true;
+        }
+        // Rare path (a hit within rounding of contact): confirm it from the cell coordinates.
+        let (ax, ay, az) = self.dims.coords(p);
+        let (bx, by, bz) = self.dims.coords(q);
+        let near = |a: u32, b: u32, n: u32| a == b || (a + 1) % n == b || (b + 1) % n == a;
+        near(ax, bx, self.dims.nx) && ay.abs_diff(by) <= 1 && near(az, bz, self.dims.nz)
     }
 }

@@ -283,15 +283,16 @@ impl Derived {
     pub(crate) fn storage(&self, n: usize) -> StorageSize {
         let slots = self.cells.cells() * self.cell_capacity;
         StorageSize {
-            // positions, slot positions, column scratch
-            floats: 3 * n + 3 * slots + self.columns,
-            // cell_of, slot_of, cell counts, slot ids, measure grid, shuffle order
+            // positions, slot positions, column scratch, neighbour-list references
+            floats: 3 * n + 3 * slots + self.columns + 3 * n,
+            // cell_of, slot_of, cell counts, slot ids, measure grid, shuffle order, neighbour lists
             words: n
                 + n
                 + self.cells.cells()
                 + slots
                 + NeighbourGrid::words(&self.measure_grid, n)
-                + n,
+                + n
+                + super::verlet::VerletLists::words(n),
         }
     }
 }

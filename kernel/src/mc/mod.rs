@@ -8,6 +8,7 @@
 
 mod cells;
 mod config;
+mod verlet;
 
 pub use config::{LateralAmplitude, McConfig, SettleRule, PAPER_PARTICLES};
 
@@ -18,6 +19,7 @@ use crate::storage::Carver;
 use crate::{Error, Storage, StorageSize, World};
 use cells::SlotCells;
 use config::Derived;
+use verlet::VerletLists;
 
 /// A tap.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -160,6 +162,7 @@ pub struct Mc<'a> {
     grid: NeighbourGrid<'a>,
     columns: &'a mut [f64],
     order: &'a mut [u32],
+    lists: VerletLists<'a>,
     rng: Rng,
     placed: u32,
     delta: f64,
@@ -199,6 +202,8 @@ impl<'a> Mc<'a> {
         let ids = carve.words(slots);
         let grid_words = carve.words(NeighbourGrid::words(&derived.measure_grid, n));
         let order = carve.words(n);
+        let refs = carve.vectors(n);
+        let (list_len, list_ids) = carve.words(VerletLists::words(n)).split_at_mut(n);
         positions.fill([0.0; 3]);
         Ok(Mc {
             config: *config,
@@ -216,6 +221,7 @@ impl<'a> Mc<'a> {
             grid: NeighbourGrid::new(derived.measure_grid, grid_words),
             columns,
             order,
+            lists: VerletLists::new(refs, list_len, list_ids),
             rng: Rng::new(config.seed, config.stream),
             placed: 0,
             delta: config.delta_pour,
@@ -480,6 +486,7 @@ impl<'a> Mc<'a> {
         }
         self.positions.copy_from_slice(positions);
         self.placed = self.positions.len() as u32;
+        self.lists.invalidate();
         Ok(())
     }
 
@@ -588,6 +595,7 @@ impl<'a> Mc<'a> {
     }
 
     fn start_settle(&mut self, operation: Operation) {
+        self.lists.invalidate();
         self.phase = Phase::Settling;
         self.settle = Settle {
             operation,
@@ -656,6 +664,10 @@ impl<'a> Mc<'a> {
 
     /// Runs up to `n` trial moves; returns how many ran (fewer only if a cell would overflow).
     fn run_trials(&mut self, n: u64) -> u64 {
+        if !self.lists.valid() && self.delta <= verlet::MAX_DELTA && self.cells.wide_enough() {
+            self.lists
+                .build(&self.derived.world, &self.cells, self.positions);
+        }
         for k in 0..n {
             let before = self.rng.clone();
             match self.trial() {
@@ -707,13 +719,42 @@ impl<'a> Mc<'a> {
             y,
             World::wrap(p[2] + step[2], w.lz),
         ];
-        if self.cells.overlaps(i, &q) {
-            return Ok(false);
+        let listed = self.lists.valid() && self.lists.inside(w, i, &q);
+        if listed {
+            // Every sphere i could overlap at q is on its list (see `verlet`).
+            let positions = &*self.positions;
+            let cells = &self.cells;
+            if self
+                .lists
+                .list(i)
+                .iter()
+                .any(|&j| cells.blocks(&positions[j as usize], &q))
+            {
+                return Ok(false);
+            }
+        } else {
+            // The particle that blocked i last time often blocks it again: try it first. `order`
+            // is dilation scratch, so a hint may be any index; it only ever saves time.
+            let hint = self.order[i] as usize;
+            if hint != i
+                && hint < self.positions.len()
+                && self.cells.blocks(&self.positions[hint], &q)
+            {
+                return Ok(false);
+            }
+            if let Some(j) = self.cells.overlapper(i, &q) {
+                self.order[i] = j as u32;
+                return Ok(false);
+            }
         }
         if !self.cells.has_room(i, &q) {
             return Err(Error::Capacity);
         }
         self.place(i, q);
+        if self.lists.valid() && !listed {
+            let w = self.derived.world;
+            self.lists.moved(&w, &self.cells, i, q);
+        }
         Ok(true)
     }
 
