@@ -177,17 +177,37 @@ impl<'a> SlotCells<'a> {
         hit
     }
 
+    /// Whether any sphere at `positions[j]`, `j` in `list` (none of them the mover), blocks a sphere
+    /// at `p` in the sense of [`SlotCells::blocks`]: the same answer, faster. Needs
+    /// [`SlotCells::wide_enough`].
+    #[inline]
+    pub(crate) fn any_blocks(&self, positions: &[[f64; 3]], list: &[u32], p: &[f64; 3]) -> bool {
+        let (lx, lz) = (self.dims.lx(), self.dims.lz());
+        if p[0] < 1.0 || p[0] >= lx - 1.0 || p[2] < 1.0 || p[2] >= lz - 1.0 {
+            return list.iter().any(|&j| self.blocks(&positions[j as usize], p));
+        }
+        // p is at least 1 from the periodic faces: any sphere within 1 of p has a raw difference
+        // below 1 < L/2, so its shift is 0 and the plain difference is the cell search's.
+        for &j in list {
+            let q = &positions[j as usize];
+            let dx = q[0] - p[0];
+            let dy = q[1] - p[1];
+            let dz = q[2] - p[2];
+            if self.hit(dx * dx + dy * dy + dz * dz, q, p) {
+                return true;
+            }
+        }
+        false
+    }
+
     /// Whether the sphere at `q` (particle `j`, not the one moving) blocks a sphere at `p` in the
     /// sense of [`SlotCells::overlaps`]: `q` lies in one of the 27 cells around `p` and the
     /// distance, computed with that cell's shift exactly as the cell search computes it, is < 1.
-    /// A `true` here therefore implies `overlaps(..)`; a `false` says nothing.
+    /// A `true` here therefore implies `overlaps(..)`; a `false` says nothing. Needs
+    /// [`SlotCells::wide_enough`]: with at least 5 cells a side, the minimum-image shift of a point
+    /// in a neighbour cell is the cell's own shift with a margin of half a cell.
     #[inline]
     pub(crate) fn blocks(&self, q: &[f64; 3], p: &[f64; 3]) -> bool {
-        // With at least 5 cells a side, the minimum-image shift of a point in a neighbour cell is
-        // the cell's own shift with a margin of half a cell; smaller grids do without the shortcut.
-        if !self.wide_enough() {
-            return false;
-        }
         let (lx, lz) = (self.dims.lx(), self.dims.lz());
         let shift = |d: f64, l: f64| {
             if d > 0.5 * l {
@@ -203,16 +223,21 @@ impl<'a> SlotCells<'a> {
         let dx = q[0] + sx - p[0];
         let dy = q[1] - p[1];
         let dz = q[2] + sz - p[2];
-        let r2 = dx * dx + dy * dy + dz * dz;
-        if r2 >= 1.0 {
-            return false;
-        }
+        self.hit(dx * dx + dy * dy + dz * dz, q, p)
+    }
+
+    /// Whether squared distance `r2` between `q` and `p`, computed as the cell search computes it,
+    /// is a hit of the cell search.
+    #[inline(always)]
+    fn hit(&self, r2: f64, q: &[f64; 3], p: &[f64; 3]) -> bool {
         // Closer than 1 − 10⁻¹⁰ (cells are at least 1 wide): the cell coordinates of p and q, even
         // as rounded, differ by at most one on every axis, so the cell search looks at q's cell.
-        if r2 < 1.0 - 2e-10 {
-            return true;
-        }
-        // Rare path (a hit within rounding of contact): confirm it from the cell coordinates.
+        r2 < 1.0 && (r2 < 1.0 - 2e-10 || self.neighbour_cells(q, p))
+    }
+
+    /// Whether `q`'s cell is one of the 27 around `p`'s (a hit within rounding of contact).
+    #[cold]
+    fn neighbour_cells(&self, q: &[f64; 3], p: &[f64; 3]) -> bool {
         let (ax, ay, az) = self.dims.coords(p);
         let (bx, by, bz) = self.dims.coords(q);
         let near = |a: u32, b: u32, n: u32| a == b || (a + 1) % n == b || (b + 1) % n == a;

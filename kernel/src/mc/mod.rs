@@ -709,7 +709,7 @@ impl<'a> Mc<'a> {
         let energy = self.config.gravity * step[1];
         if energy > 0.0
             && (self.config.beta == f64::INFINITY
-                || self.rng.uniform() >= libm::exp(-self.config.beta * energy))
+                || uphill_rejected(self.rng.uniform(), self.config.beta * energy))
         {
             return Ok(false);
         }
@@ -722,13 +722,9 @@ impl<'a> Mc<'a> {
         let listed = self.lists.valid() && self.lists.inside(w, i, &q);
         if listed {
             // Every sphere i could overlap at q is on its list (see `verlet`).
-            let positions = &*self.positions;
-            let cells = &self.cells;
             if self
-                .lists
-                .list(i)
-                .iter()
-                .any(|&j| cells.blocks(&positions[j as usize], &q))
+                .cells
+                .any_blocks(self.positions, self.lists.list(i), &q)
             {
                 return Ok(false);
             }
@@ -738,6 +734,7 @@ impl<'a> Mc<'a> {
             let hint = self.order[i] as usize;
             if hint != i
                 && hint < self.positions.len()
+                && self.cells.wide_enough()
                 && self.cells.blocks(&self.positions[hint], &q)
             {
                 return Ok(false);
@@ -781,4 +778,23 @@ impl<'a> Mc<'a> {
             outcome: s.outcome,
         }
     }
+}
+
+/// The Metropolis rejection `u ≥ exp(−x)` for an uphill move (x = β* ΔE > 0), with the same answer
+/// but `exp` evaluated only when `u` falls within rounding of the bracket
+/// `1 − x < exp(−x) ≤ 1 − x + x²/2`, which is narrow at the small x of a trial move.
+#[inline]
+fn uphill_rejected(u: f64, x: f64) -> bool {
+    // Both bounds are computed to ~10⁻¹⁶ and libm's exp is within 1 ulp: a 10⁻¹² margin is safe.
+    const MARGIN: f64 = 1e-12;
+    if x < 0.5 {
+        let lower = 1.0 - x;
+        if u < lower - MARGIN {
+            return false;
+        }
+        if u > lower + 0.5 * x * x + MARGIN {
+            return true;
+        }
+    }
+    u >= libm::exp(-x)
 }
