@@ -67,11 +67,23 @@ impl<'a> SlotCells<'a> {
         Ok(())
     }
 
+    /// The cell that would hold `p`, if it has room for particle `i` (see [`SlotCells::has_room`]).
+    #[inline]
+    pub(crate) fn room(&self, i: usize, p: &[f64; 3]) -> Option<usize> {
+        let c = self.dims.cell_of(p);
+        (c == self.cell_of[i] as usize || (self.count[c] as usize) < self.capacity).then_some(c)
+    }
+
     /// Moves particle `i` to `p`; the caller has checked [`SlotCells::has_room`].
     #[inline]
     pub(crate) fn relocate(&mut self, i: usize, p: [f64; 3]) {
+        self.relocate_into(i, p, self.dims.cell_of(&p));
+    }
+
+    /// Moves particle `i` to `p` in cell `c`, which [`SlotCells::room`] returned for them.
+    #[inline]
+    pub(crate) fn relocate_into(&mut self, i: usize, p: [f64; 3], c: usize) {
         let old = self.cell_of[i] as usize;
-        let c = self.dims.cell_of(&p);
         if c == old {
             self.pos[old * self.capacity + self.slot_of[i] as usize] = p;
             return;

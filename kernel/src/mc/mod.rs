@@ -719,7 +719,7 @@ impl<'a> Mc<'a> {
             y,
             World::wrap(p[2] + step[2], w.lz),
         ];
-        let listed = self.lists.valid() && self.lists.inside(w, i, &q);
+        let listed = self.lists.valid() && self.lists.inside(i, &q);
         if listed {
             // Every sphere i could overlap at q is on its list (see `verlet`).
             if self
@@ -744,10 +744,11 @@ impl<'a> Mc<'a> {
                 return Ok(false);
             }
         }
-        if !self.cells.has_room(i, &q) {
+        let Some(cell) = self.cells.room(i, &q) else {
             return Err(Error::Capacity);
-        }
-        self.place(i, q);
+        };
+        self.positions[i] = q;
+        self.cells.relocate_into(i, q, cell);
         if self.lists.valid() && !listed {
             let w = self.derived.world;
             self.lists.moved(&w, &self.cells, i, q);
