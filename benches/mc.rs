@@ -21,50 +21,60 @@ const PAPER_DELTA: f64 = 0.0018;
 /// β* of the reference codes' workload.
 const ANCHOR_BETA: f64 = 10.0;
 
-/// δ that gives acceptance ≈ 0.15 at β* = 10 on the poured paper bed (measured: 0.13 at δ = 0.02,
-/// 0.23 at δ = 0.01).
-const ANCHOR_DELTA: f64 = 0.017;
+/// δ that gives acceptance ≈ 0.15 at β* = 10 on the dense bed (measured: 0.18 at δ = 0.03, 0.13
+/// at δ = 0.04; 0.152 falling to 0.138 over the first 10⁷ trials at δ = 0.035).
+const ANCHOR_DELTA: f64 = 0.035;
+
+/// Annealing that makes the dense bed: trial moves per particle at β* = 10, δ = 0.017 (adaptation
+/// off) from the poured bed; it compacts v from 0.571 to ≈ 0.598.
+const ANNEAL_PER_PARTICLE: u64 = 11_600;
 
 /// Beds shared by every bench, built once.
 struct Beds {
     /// The poured paper bed (N = 3456, 12 d × 12 d, seed 1).
     poured: Vec<[f64; 3]>,
-    /// The poured bed after three γ = 0.25 taps.
-    tapped: Vec<[f64; 3]>,
-    /// A poured bed of N = 1000 in a √(1000/3456) · 12 d square box: as deep as the paper bed.
+    /// The poured bed annealed at β* = 10: the dense bed (v ≈ 0.60).
+    dense: Vec<[f64; 3]>,
+    /// A dense bed of N = 1000 in a √(1000/3456) · 12 d square box: as deep as the paper bed.
     small: (f64, Vec<[f64; 3]>),
+}
+
+/// The poured bed of `cfg` and its v, and the same annealed into a dense bed and its v.
+type BedPair = ((Vec<[f64; 3]>, f64), (Vec<[f64; 3]>, f64));
+
+fn dense_bed(cfg: &McConfig) -> BedPair {
+    let mut mc = tapsim_suite::new_mc(cfg).expect("bed config");
+    mc.pour().expect("pour");
+    let v_poured = mc.measure().expect("bed").bed.bulk_fraction;
+    let poured = mc.positions().to_vec();
+    let mut hot = runner(&poured, cfg.box_x, cfg.box_z, ANCHOR_BETA, 0.017);
+    hot.advance(ANNEAL_PER_PARTICLE * poured.len() as u64)
+        .expect("anneal");
+    let v_dense = hot.measure().expect("bed").bed.bulk_fraction;
+    ((poured, v_poured), (hot.positions().to_vec(), v_dense))
 }
 
 fn beds() -> &'static Beds {
     static BEDS: OnceLock<Beds> = OnceLock::new();
     BEDS.get_or_init(|| {
         let t = Instant::now();
-        let mut mc = tapsim_suite::new_mc(&McConfig::default()).expect("paper config");
-        mc.pour().expect("pour");
-        let poured = mc.positions().to_vec();
-        let v_poured = mc.measure().expect("bed").bed.bulk_fraction;
-        for _ in 0..3 {
-            mc.tap(Tap::Lift { gamma: 0.25 }).expect("tap");
-        }
-        let tapped = mc.positions().to_vec();
-        let v_tapped = mc.measure().expect("bed").bed.bulk_fraction;
+        let ((poured, v_poured), (dense, v_dense)) = dense_bed(&McConfig::default());
         let side = 12.0 * (1000.0f64 / 3456.0).sqrt();
-        let cfg = McConfig {
+        let (_, (small, v_small)) = dense_bed(&McConfig {
             particles: 1000,
             box_x: side,
             box_z: side,
             ..McConfig::default()
-        };
-        let mut small = tapsim_suite::new_mc(&cfg).expect("small config");
-        small.pour().expect("pour");
+        });
         eprintln!(
-            "beds built in {:.1} s: poured v = {v_poured:.4}, tapped v = {v_tapped:.4}",
+            "beds built in {:.1} s: poured v = {v_poured:.4}, dense v = {v_dense:.4}, \
+             N = 1000 dense v = {v_small:.4}",
             t.elapsed().as_secs_f64()
         );
         Beds {
             poured,
-            tapped,
-            small: (side, small.positions().to_vec()),
+            dense,
+            small: (side, small),
         }
     })
 }
@@ -100,6 +110,8 @@ fn runner(bed: &[[f64; 3]], box_x: f64, box_z: f64, beta: f64, delta: f64) -> Mc
     let mut mc = tapsim_suite::new_mc(&cfg).expect("runner config");
     mc.set_positions(bed).expect("valid bed");
     mc.begin_tap(Tap::Lift { gamma: 1e-12 }).expect("settle");
+    // The first trials build the neighbour lists (O(N)): do that outside the timed part.
+    mc.advance(1).expect("trial");
     mc
 }
 
@@ -118,9 +130,9 @@ fn mc_trial(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(4));
     let mut paper = runner(&beds.poured, 12.0, 12.0, f64::INFINITY, PAPER_DELTA);
     g.bench_function("paper", |b| b.iter(|| run(&mut paper)));
-    let mut tapped = runner(&beds.tapped, 12.0, 12.0, f64::INFINITY, PAPER_DELTA);
-    g.bench_function("paper_tapped", |b| b.iter(|| run(&mut tapped)));
-    let mut anchor = runner(&beds.poured, 12.0, 12.0, ANCHOR_BETA, ANCHOR_DELTA);
+    let mut dense = runner(&beds.dense, 12.0, 12.0, f64::INFINITY, PAPER_DELTA);
+    g.bench_function("paper_dense", |b| b.iter(|| run(&mut dense)));
+    let mut anchor = runner(&beds.dense, 12.0, 12.0, ANCHOR_BETA, ANCHOR_DELTA);
     g.bench_function("anchor", |b| b.iter(|| run(&mut anchor)));
     g.finish();
 }

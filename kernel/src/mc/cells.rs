@@ -191,25 +191,38 @@ impl<'a> SlotCells<'a> {
 
     /// Whether any sphere at `positions[j]`, `j` in `list` (none of them the mover), blocks a sphere
     /// at `p` in the sense of [`SlotCells::blocks`]: the same answer, faster. Needs
-    /// [`SlotCells::wide_enough`].
+    /// [`SlotCells::wide_enough`]. A blocker found is moved to the front of `list` (whose order
+    /// means nothing otherwise): the spheres a particle rests on block most of its moves.
     #[inline]
-    pub(crate) fn any_blocks(&self, positions: &[[f64; 3]], list: &[u32], p: &[f64; 3]) -> bool {
+    pub(crate) fn any_blocks(
+        &self,
+        positions: &[[f64; 3]],
+        list: &mut [u32],
+        p: &[f64; 3],
+    ) -> bool {
         let (lx, lz) = (self.dims.lx(), self.dims.lz());
-        if p[0] < 1.0 || p[0] >= lx - 1.0 || p[2] < 1.0 || p[2] >= lz - 1.0 {
-            return list.iter().any(|&j| self.blocks(&positions[j as usize], p));
-        }
-        // p is at least 1 from the periodic faces: any sphere within 1 of p has a raw difference
-        // below 1 < L/2, so its shift is 0 and the plain difference is the cell search's.
-        for &j in list {
-            let q = &positions[j as usize];
-            let dx = q[0] - p[0];
-            let dy = q[1] - p[1];
-            let dz = q[2] - p[2];
-            if self.hit(dx * dx + dy * dy + dz * dz, q, p) {
-                return true;
+        let found = if p[0] < 1.0 || p[0] >= lx - 1.0 || p[2] < 1.0 || p[2] >= lz - 1.0 {
+            list.iter()
+                .position(|&j| self.blocks(&positions[j as usize], p))
+        } else {
+            // p is at least 1 from the periodic faces: any sphere within 1 of p has a raw
+            // difference below 1 < L/2, so its shift is 0 and the plain difference is the cell
+            // search's.
+            list.iter().position(|&j| {
+                let q = &positions[j as usize];
+                let dx = q[0] - p[0];
+                let dy = q[1] - p[1];
+                let dz = q[2] - p[2];
+                self.hit(dx * dx + dy * dy + dz * dz, q, p)
+            })
+        };
+        match found {
+            Some(k) => {
+                list.swap(0, k);
+                true
             }
+            None => false,
         }
-        false
     }
 
     /// Whether the sphere at `q` (particle `j`, not the one moving) blocks a sphere at `p` in the

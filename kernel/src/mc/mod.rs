@@ -668,26 +668,26 @@ impl<'a> Mc<'a> {
             self.lists
                 .build(&self.derived.world, &self.cells, self.positions);
         }
+        // Count in registers; the counters are settled once per call.
+        let mut accepted = 0u64;
+        let mut done = n;
         for k in 0..n {
             let before = self.rng.clone();
             match self.trial() {
-                Ok(accepted) => {
-                    let a = u64::from(accepted);
-                    self.settle.accepted += a;
-                    self.settle.window_accepted += a;
-                    self.accepted += a;
-                }
+                Ok(a) => accepted += u64::from(a),
                 Err(_) => {
                     self.rng = before;
-                    self.settle.trials += k;
-                    self.trials += k;
-                    return k;
+                    done = k;
+                    break;
                 }
             }
         }
-        self.settle.trials += n;
-        self.trials += n;
-        n
+        self.settle.accepted += accepted;
+        self.settle.window_accepted += accepted;
+        self.accepted += accepted;
+        self.settle.trials += done;
+        self.trials += done;
+        done
     }
 
     /// One Metropolis trial move (PHYSICS.md §1). Returns whether it was accepted.
@@ -724,7 +724,7 @@ impl<'a> Mc<'a> {
             // Every sphere i could overlap at q is on its list (see `verlet`).
             if self
                 .cells
-                .any_blocks(self.positions, self.lists.list(i), &q)
+                .any_blocks(self.positions, self.lists.list_mut(i), &q)
             {
                 return Ok(false);
             }

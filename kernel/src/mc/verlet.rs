@@ -114,10 +114,10 @@ impl<'a> VerletLists<'a> {
         dx * dx + dy * dy + dz * dz <= SKIN * SKIN
     }
 
-    /// The list of `i`.
+    /// The list of `i`, in no particular order (the caller may reorder it).
     #[inline]
-    pub(crate) fn list(&self, i: usize) -> &[u32] {
-        &self.ids[i * LIST..i * LIST + self.len[i] as usize]
+    pub(crate) fn list_mut(&mut self, i: usize) -> &mut [u32] {
+        &mut self.ids[i * LIST..i * LIST + self.len[i] as usize]
     }
 
     /// After an accepted move of `i` to `q` (already in `cells`): if `q` left the skin, makes it
