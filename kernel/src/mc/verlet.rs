@@ -35,8 +35,10 @@ pub(crate) const LIST: usize = {
     (k * k * k) as usize
 };
 
-/// The lists use the cells only if δ ≤ this: beyond it most trials would leave the skin.
-pub(crate) const MAX_DELTA: f64 = 0.5 * SKIN;
+/// The lists are built only once δ ≤ this: at larger δ most trials would leave the skin and most
+/// accepted ones relist. (Measured on a γ = 0.25 tap, which starts at δ = 0.1: building at δ ≤ SKIN
+/// costs 2.5 % fewer instructions than at δ ≤ SKIN / 2.)
+pub(crate) const MAX_DELTA: f64 = SKIN;
 
 /// Neighbour lists over borrowed storage: `refs` (N vectors), `len` (N words), `ids` (LIST · N).
 #[derive(Debug)]
