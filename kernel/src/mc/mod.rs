@@ -690,6 +690,19 @@ impl<'a> Mc<'a> {
         done
     }
 
+    /// On a big bed, starts loading the data of the particle the next trial will move (its draw is
+    /// peeked from a copy of the generator, after this trial's last draw): the loads overlap the
+    /// rest of this trial instead of stalling the next.
+    #[inline(always)]
+    fn touch_next(&self) {
+        let n = self.positions.len();
+        if n < 1 << 13 {
+            return;
+        }
+        let j = self.rng.clone().below(n as u32) as usize;
+        core::hint::black_box(self.positions[j][1] + self.lists.touch(j));
+    }
+
     /// One Metropolis trial move (PHYSICS.md §1). Returns whether it was accepted.
     #[inline]
     fn trial(&mut self) -> Result<bool, Error> {
@@ -703,14 +716,16 @@ impl<'a> Mc<'a> {
         ];
         let y = p[1] + step[1];
         if y < 0.5 {
+            self.touch_next();
             return Ok(false);
         }
         // The cheap Metropolis test first: at β* = ∞ half of all trials end here.
         let energy = self.config.gravity * step[1];
-        if energy > 0.0
+        let uphill_rejected = energy > 0.0
             && (self.config.beta == f64::INFINITY
-                || uphill_rejected(self.rng.uniform(), self.config.beta * energy))
-        {
+                || uphill_rejected(self.rng.uniform(), self.config.beta * energy));
+        self.touch_next();
+        if uphill_rejected {
             return Ok(false);
         }
         let w = &self.derived.world;

@@ -116,6 +116,12 @@ impl<'a> VerletLists<'a> {
         dx * dx + dy * dy + dz * dz <= SKIN * SKIN
     }
 
+    /// Reads `i`'s reference, length and first list entry (to bring them into cache).
+    #[inline(always)]
+    pub(crate) fn touch(&self, i: usize) -> f64 {
+        self.refs[i][1] + f64::from(self.len[i]) + f64::from(self.ids[i * LIST])
+    }
+
     /// The list of `i`, in no particular order (the caller may reorder it).
     #[inline]
     pub(crate) fn list_mut(&mut self, i: usize) -> &mut [u32] {
