@@ -721,11 +721,11 @@ impl<'a> Mc<'a> {
         }
         // The cheap Metropolis test first: at β* = ∞ half of all trials end here.
         let energy = self.config.gravity * step[1];
-        let uphill_rejected = energy > 0.0
+        let rejected = energy > 0.0
             && (self.config.beta == f64::INFINITY
                 || uphill_rejected(self.rng.uniform(), self.config.beta * energy));
         self.touch_next();
-        if uphill_rejected {
+        if rejected {
             return Ok(false);
         }
         let w = &self.derived.world;
