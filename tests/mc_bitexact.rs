@@ -98,6 +98,50 @@ fn finite_beta_scenario(poured: &[[f64; 3]]) -> u64 {
     h.0
 }
 
+/// N = 250 in a 5 d × 5 d box, the narrowest grid the neighbour lists serve (5 cells a side, so
+/// most trials are near a periodic face): a pour, two γ = 0.25 taps, then β* = 10 at δ = 0.03.
+fn narrow_box_scenario() -> u64 {
+    let mut h = Fnv::new();
+    let cfg = McConfig {
+        particles: 250,
+        box_x: 5.0,
+        box_z: 5.0,
+        seed: 21,
+        ..McConfig::default()
+    };
+    let mut mc = tapsim_suite::new_mc(&cfg).expect("valid config");
+    let p = mc.pour().expect("pour");
+    fold(&mut h, &mut mc, &p);
+    for _ in 0..2 {
+        let p = mc.tap(Tap::Lift { gamma: 0.25 }).expect("tap");
+        fold(&mut h, &mut mc, &p);
+    }
+    let hot = McConfig {
+        beta: 10.0,
+        adapt: false,
+        delta_tap: 0.03,
+        max_trials: 1_000_000,
+        seed: 22,
+        ..cfg
+    };
+    let bed = mc.positions().to_vec();
+    let mut mc = tapsim_suite::new_mc(&hot).expect("valid config");
+    mc.set_positions(&bed).expect("bed is valid");
+    let p = mc.tap(Tap::Lift { gamma: 0.25 }).expect("tap");
+    fold(&mut h, &mut mc, &p);
+    h.0
+}
+
+#[test]
+fn narrow_box_is_bit_identical_to_e480e39() {
+    let narrow = narrow_box_scenario();
+    const NARROW: u64 = 0xa876_2dcd_31c0_e517;
+    assert_eq!(
+        narrow, NARROW,
+        "digest (actual vs expected): {narrow:#018x} vs {NARROW:#018x}"
+    );
+}
+
 #[test]
 fn trial_path_is_bit_identical_to_e480e39() {
     let (hard, poured) = hard_sphere_scenario();
