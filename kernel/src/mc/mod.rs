@@ -9,6 +9,7 @@
 mod cells;
 mod config;
 mod replay;
+mod verlet;
 
 pub use config::{LateralAmplitude, McConfig, SettleRule, PAPER_PARTICLES};
 
@@ -19,6 +20,7 @@ use crate::storage::Carver;
 use crate::{Error, Storage, StorageSize, World};
 use cells::SlotCells;
 use config::Derived;
+use verlet::VerletLists;
 
 /// A tap.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -165,6 +167,7 @@ pub struct Mc<'a> {
     grid: NeighbourGrid<'a>,
     columns: &'a mut [f64],
     order: &'a mut [u32],
+    lists: VerletLists<'a>,
     rng: Rng,
     placed: u32,
     delta: f64,
@@ -204,6 +207,8 @@ impl<'a> Mc<'a> {
         let ids = carve.words(slots);
         let grid_words = carve.words(NeighbourGrid::words(&derived.measure_grid, n));
         let order = carve.words(n);
+        let refs = carve.vectors(n);
+        let (list_len, list_ids) = carve.words(VerletLists::words(n)).split_at_mut(n);
         positions.fill([0.0; 3]);
         Ok(Mc {
             config: *config,
@@ -221,6 +226,7 @@ impl<'a> Mc<'a> {
             grid: NeighbourGrid::new(derived.measure_grid, grid_words),
             columns,
             order,
+            lists: VerletLists::new(refs, list_len, list_ids),
             rng: Rng::new(config.seed, config.stream),
             placed: 0,
             delta: config.delta_pour,
@@ -517,6 +523,7 @@ impl<'a> Mc<'a> {
         }
         self.positions.copy_from_slice(positions);
         self.placed = self.positions.len() as u32;
+        self.lists.invalidate();
         Ok(())
     }
 
@@ -621,6 +628,7 @@ impl<'a> Mc<'a> {
     }
 
     fn start_settle(&mut self, operation: Operation) {
+        self.lists.invalidate();
         self.phase = Phase::Settling;
         self.settle = Settle {
             operation,
@@ -689,26 +697,43 @@ impl<'a> Mc<'a> {
 
     /// Runs up to `n` trial moves; returns how many ran (fewer only if a cell would overflow).
     fn run_trials(&mut self, n: u64) -> u64 {
+        if !self.lists.valid() && self.delta <= verlet::MAX_DELTA && self.cells.wide_enough() {
+            self.lists
+                .build(&self.derived.world, &self.cells, self.positions);
+        }
+        // Count in registers; the counters are settled once per call.
+        let mut accepted = 0u64;
+        let mut done = n;
         for k in 0..n {
             let before = self.rng.clone();
             match self.trial() {
-                Ok(accepted) => {
-                    let a = u64::from(accepted);
-                    self.settle.accepted += a;
-                    self.settle.window_accepted += a;
-                    self.accepted += a;
-                }
+                Ok(a) => accepted += u64::from(a),
                 Err(_) => {
                     self.rng = before;
-                    self.settle.trials += k;
-                    self.trials += k;
-                    return k;
+                    done = k;
+                    break;
                 }
             }
         }
-        self.settle.trials += n;
-        self.trials += n;
-        n
+        self.settle.accepted += accepted;
+        self.settle.window_accepted += accepted;
+        self.accepted += accepted;
+        self.settle.trials += done;
+        self.trials += done;
+        done
+    }
+
+    /// On a big bed, starts loading the data of the particle the next trial will move (its draw is
+    /// peeked from a copy of the generator, after this trial's last draw): the loads overlap the
+    /// rest of this trial instead of stalling the next.
+    #[inline(always)]
+    fn touch_next(&self) {
+        let n = self.positions.len();
+        if n < 1 << 13 {
+            return;
+        }
+        let j = self.rng.clone().below(n as u32) as usize;
+        core::hint::black_box(self.positions[j][1] + self.lists.touch(j));
     }
 
     /// One Metropolis trial move (PHYSICS.md §1). Returns whether it was accepted.
@@ -724,14 +749,16 @@ impl<'a> Mc<'a> {
         ];
         let y = p[1] + step[1];
         if y < 0.5 || y > self.derived.top {
+            self.touch_next();
             return Ok(false);
         }
         // The cheap Metropolis test first: at β* = ∞ half of all trials end here.
         let energy = self.config.gravity * step[1];
-        if energy > 0.0
+        let rejected = energy > 0.0
             && (self.config.beta == f64::INFINITY
-                || self.rng.uniform() >= libm::exp(-self.config.beta * energy))
-        {
+                || uphill_rejected(self.rng.uniform(), self.config.beta * energy));
+        self.touch_next();
+        if rejected {
             return Ok(false);
         }
         let w = &self.derived.world;
@@ -740,13 +767,40 @@ impl<'a> Mc<'a> {
             y,
             World::wrap(p[2] + step[2], w.lz),
         ];
-        if self.cells.overlaps(i, &q) {
-            return Ok(false);
+        let listed = self.lists.valid() && self.lists.inside(i, &q);
+        if listed {
+            // Every sphere i could overlap at q is on its list (see `verlet`).
+            if self
+                .cells
+                .any_blocks(self.positions, self.lists.list_mut(i), &q)
+            {
+                return Ok(false);
+            }
+        } else {
+            // The particle that blocked i last time often blocks it again: try it first. `order`
+            // is dilation scratch, so a hint may be any index; it only ever saves time.
+            let hint = self.order[i] as usize;
+            if hint != i
+                && hint < self.positions.len()
+                && self.cells.wide_enough()
+                && self.cells.blocks(&self.positions[hint], &q)
+            {
+                return Ok(false);
+            }
+            if let Some(j) = self.cells.overlapper(i, &q) {
+                self.order[i] = j as u32;
+                return Ok(false);
+            }
         }
-        if !self.cells.has_room(i, &q) {
+        let Some(cell) = self.cells.room(i, &q) else {
             return Err(Error::Capacity);
+        };
+        self.positions[i] = q;
+        self.cells.relocate_into(i, q, cell);
+        if self.lists.valid() && !listed {
+            let w = self.derived.world;
+            self.lists.moved(&w, &self.cells, i, q);
         }
-        self.place(i, q);
         Ok(true)
     }
 
@@ -773,4 +827,23 @@ impl<'a> Mc<'a> {
             outcome: s.outcome,
         }
     }
+}
+
+/// The Metropolis rejection `u ≥ exp(−x)` for an uphill move (x = β* ΔE > 0), with the same answer
+/// but `exp` evaluated only when `u` falls within rounding of the bracket
+/// `1 − x < exp(−x) ≤ 1 − x + x²/2`, which is narrow at the small x of a trial move.
+#[inline]
+fn uphill_rejected(u: f64, x: f64) -> bool {
+    // Both bounds are computed to ~10⁻¹⁶ and libm's exp is within 1 ulp: a 10⁻¹² margin is safe.
+    const MARGIN: f64 = 1e-12;
+    if x < 0.5 {
+        let lower = 1.0 - x;
+        if u < lower - MARGIN {
+            return false;
+        }
+        if u > lower + 0.5 * x * x + MARGIN {
+            return true;
+        }
+    }
+    u >= libm::exp(-x)
 }

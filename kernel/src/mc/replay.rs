@@ -241,6 +241,8 @@ impl Mc<'_> {
         for (p, c) in self.positions.iter_mut().zip(centers) {
             *p = decode_center(c);
         }
+        // The neighbour lists belong to the old positions.
+        self.lists.invalidate();
         self.config.seed = image.seed;
         self.config.stream = image.stream;
         self.rng = Rng::from_raw(image.rng.0, image.rng.1);
