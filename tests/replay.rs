@@ -241,10 +241,17 @@ fn restore_mid_settle_continues_bit_for_bit() {
         let p = a.advance(k).unwrap();
         assert_eq!(p.outcome, Outcome::Running, "{label}: settle ended early");
         let snap = snapshot_of(&a);
-        let mut b = new_mc(&small()).unwrap();
-        b.read_snapshot(&snap).unwrap();
-        assert!(b.busy(), "{label}");
-        continue_both(&mut a, &mut b);
+        // Into a fresh simulation, and into one mid-tap whose neighbour lists are live (they
+        // must not survive the restore).
+        let mut fresh = new_mc(&small()).unwrap();
+        let mut busy = busy_target(&small());
+        for b in [&mut fresh, &mut busy] {
+            let mut a = new_mc(&small()).unwrap();
+            a.read_snapshot(&snap).unwrap();
+            b.read_snapshot(&snap).unwrap();
+            assert!(b.busy(), "{label}");
+            continue_both(&mut a, b);
+        }
     }
 }
 
