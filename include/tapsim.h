@@ -1073,6 +1073,90 @@ tapsim_status tapsim_mc_get_info(struct tapsim_mc *sim, struct tapsim_mc_info *i
 tapsim_status tapsim_mc_get_config(struct tapsim_mc *sim, struct tapsim_mc_config *config);
 
 /**
+ * Writes to `*hash` the state hash: FNV-1a 64 over the bits of everything that decides the
+ * simulation's future (the configuration's digest, the placed centers, δ, the operation in
+ * progress and its settle record, the counters and the random stream), in the fixed order the
+ * kernel documents (`Mc::state_hash`). Equal hashes mean equal futures: the same configuration and
+ * calls give the same hash in every build, through C or Rust, and a restored snapshot has the hash
+ * of the state it was written from. Cheap (O(N)); works at any time, also during a pour or tap.
+ *
+ * # Errors
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED` (`hash`); handle errors as
+ * `tapsim_mc_begin_pour`.
+ *
+ * # Safety
+ * `sim` as in `tapsim_mc_begin_pour`; `hash` is NULL or writable.
+ */
+tapsim_status tapsim_mc_state_hash(struct tapsim_mc *sim, uint64_t *hash);
+
+/**
+ * Writes to `*size` the bytes a snapshot of the current state takes (`204 + 24 × placed`): the
+ * `len` `tapsim_mc_snapshot_write` needs now. At most `tapsim_mc_snapshot_max_size`.
+ *
+ * # Errors
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED` (`size`); handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_mc_begin_pour`; `size` is NULL or writable.
+ */
+tapsim_status tapsim_mc_snapshot_size(struct tapsim_mc *sim, size_t *size);
+
+/**
+ * Writes to `*size` the largest snapshot a simulation of `config` can write (all N spheres
+ * placed: `204 + 24 N` bytes). A pure function of the configuration: a firmware host sizes a
+ * static snapshot buffer with it once.
+ *
+ * # Errors
+ * As `tapsim_mc_storage_size`.
+ *
+ * # Safety
+ * `config` as in `tapsim_mc_storage_size`; `size` is NULL or writable.
+ */
+tapsim_status tapsim_mc_snapshot_max_size(const struct tapsim_mc_config *config, size_t *size);
+
+/**
+ * Writes a snapshot of the whole state into `out[0 .. *written]` (`out` holds `len` bytes;
+ * `tapsim_mc_snapshot_size` says how many are needed now, `tapsim_mc_snapshot_max_size` how many
+ * ever). Works at any time, also in the middle of a pour or a settle: reading the snapshot back
+ * (here, in another simulation or in another process) continues exactly as this one would, bit
+ * for bit. The format is versioned, little-endian and checksummed (FNV-1a 64); it is portable
+ * between builds and machines. Nothing is written on error.
+ *
+ * # Errors
+ * `TAPSIM_ERR_BUFFER_TOO_SMALL` (`len`), `TAPSIM_ERR_INVALID_ARGUMENT` (`len` too large to
+ * address); `TAPSIM_ERR_NULL` (`out` or `written`), `TAPSIM_ERR_MISALIGNED` (`written`),
+ * `TAPSIM_ERR_ALIASED` (either inside the simulation's storage); handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_mc_begin_pour`; `out` is NULL or writable for `len` bytes; `written` is
+ * NULL or writable.
+ */
+tapsim_status tapsim_mc_snapshot_write(struct tapsim_mc *sim,
+                                       uint8_t *out,
+                                       size_t len,
+                                       size_t *written);
+
+/**
+ * Replaces the whole state of `sim` with the snapshot in `bytes` (exactly the `len` bytes
+ * `tapsim_mc_snapshot_write` wrote), written by a simulation of a compatible configuration: every
+ * field of `tapsim_mc_config` equal except `seed` and `stream`, which are taken from the snapshot.
+ * An operation in progress in the snapshot continues on the next `tapsim_mc_advance`; one in
+ * progress in `sim` is replaced. Everything is checked before anything changes: a refused
+ * snapshot leaves `sim` exactly as it was (same state hash).
+ *
+ * # Errors
+ * `TAPSIM_ERR_SNAPSHOT_TRUNCATED` (shorter than its header says), `TAPSIM_ERR_SNAPSHOT_CORRUPT`
+ * (wrong magic, length or checksum, or a value out of range), `TAPSIM_ERR_SNAPSHOT_VERSION`
+ * (a format this library does not read), `TAPSIM_ERR_SNAPSHOT_INCOMPATIBLE` (another engine or
+ * configuration); `TAPSIM_ERR_NULL`, `TAPSIM_ERR_INVALID_ARGUMENT` (`len` too large to address),
+ * `TAPSIM_ERR_ALIASED` (`bytes` inside the simulation's storage); handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_mc_begin_pour`; `bytes` is NULL or readable for `len` bytes.
+ */
+tapsim_status tapsim_mc_snapshot_read(struct tapsim_mc *sim, const uint8_t *bytes, size_t len);
+
+/**
  * A short English description of `status`: a static NUL-terminated string, never NULL, for every
  * value including unknown ones ("unknown tapsim status"). Do not free it.
  */

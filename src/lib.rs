@@ -27,3 +27,39 @@ pub fn small_config(n: u32, l: f64, seed: u64) -> McConfig {
         ..McConfig::default()
     }
 }
+
+/// The golden replay scenario, pinned in one place for both of its checks: `tests/replay.rs` runs
+/// it through the Rust API and `tests/capi_examples.rs` through the C ABI (`replay golden`), and
+/// both must reach these exact values, in debug and in release.
+///
+/// The scenario: [`golden::config`], a pour, then [`golden::TAPS`] lift taps of γ =
+/// [`golden::GAMMA`], each run to its end; then the state hash, the bulk fraction and the trials.
+pub mod golden {
+    use tapsim_kernel::mc::McConfig;
+
+    /// Number of taps after the pour.
+    pub const TAPS: u32 = 5;
+    /// Lift of each tap, in d.
+    pub const GAMMA: f64 = 0.25;
+    /// Pinned at commit e480e39 (the kernel's first MC engine); any change of the engine's results,
+    /// or of the hash's order, changes them.
+    pub const HASH: u64 = 0xa58e_d494_bbe5_916b;
+    /// Bits of the final bulk fraction v, 0.5756533290461653.
+    pub const FRACTION_BITS: u64 = 0x3fe2_6bc0_87c2_c71f;
+    /// Trial moves since creation at the end.
+    pub const TRIALS: u64 = 12_586_812;
+    /// Length and FNV-1a 64 of the scenario's final snapshot: pins the byte format as well.
+    pub const SNAPSHOT: (usize, u64) = (12_204, 0x7069_5031_5a0d_5e82);
+
+    /// The bed: 500 spheres in a 6 d × 6 d box (about 12 d deep, so the bulk slab
+    /// `[2 d, H_s − 2 d]` is well inside it), seed 20240611, everything else default.
+    pub fn config() -> McConfig {
+        McConfig {
+            particles: 500,
+            box_x: 6.0,
+            box_z: 6.0,
+            seed: 20_240_611,
+            ..McConfig::default()
+        }
+    }
+}

@@ -342,3 +342,101 @@ int main()
         "{out}"
     );
 }
+
+/// examples_c/replay.c, compiled once: two tests use it and must not race on the executable.
+fn replay_exe() -> &'static Path {
+    static EXE: OnceLock<PathBuf> = OnceLock::new();
+    EXE.get_or_init(|| compile("replay", false, &[]))
+}
+
+/// A `0x`-prefixed hexadecimal `u64`.
+fn hex(text: &str) -> u64 {
+    let digits = text
+        .strip_prefix("0x")
+        .unwrap_or_else(|| panic!("{text:?} is not 0x-prefixed"));
+    u64::from_str_radix(digits, 16).unwrap_or_else(|e| panic!("{text:?}: {e}"))
+}
+
+/// The one line of `out` that starts with `word`.
+fn only_line<'a>(out: &'a str, word: &str) -> &'a str {
+    let lines = lines_starting(out, word);
+    assert_eq!(lines.len(), 1, "want one {word} line in:\n{out}");
+    lines[0]
+}
+
+#[test]
+fn replay_resumes_in_a_fresh_process_bit_for_bit() {
+    let exe = replay_exe();
+    let dir = profile_dir().join("c-examples");
+    let file = dir.join(format!("replay-{}.snap", std::process::id()));
+    let path = file.to_str().expect("UTF-8 path");
+    let (n, taps, k) = ("300", "3", "2");
+    let saved = run(exe, &["save", path, n, taps, k]);
+    // A second process: nothing but the file carries the state across.
+    let resumed = run(exe, &["resume", path, n, taps, k]);
+    let save = only_line(&saved, "save");
+    let restore = only_line(&resumed, "restore");
+    assert_eq!(field(save, "busy"), "1", "not taken mid-settle: {save}");
+    for key in ["tap", "busy", "trials", "hash", "bytes"] {
+        assert_eq!(
+            field(save, key),
+            field(restore, key),
+            "{key}: {save} / {restore}"
+        );
+    }
+    let bytes: u64 = field(save, "bytes").parse().unwrap();
+    assert_eq!(std::fs::metadata(&file).unwrap().len(), bytes);
+    assert_eq!(bytes, 204 + 24 * 300, "{save}");
+    let a = only_line(&resumed, "resumed");
+    let b = only_line(&resumed, "uninterrupted");
+    for key in ["taps", "hash", "v", "trials"] {
+        assert_eq!(field(a, key), field(b, key), "{key}: {a} / {b}");
+    }
+    assert_eq!(only_line(&resumed, "match"), "match 1");
+    // The uninterrupted C run is the Rust API's run, hash for hash.
+    let side = 12.0 * (300.0f64 / 3456.0).sqrt();
+    let mut mc = tapsim_suite::new_mc(&tapsim_suite::small_config(300, side, 7)).unwrap();
+    mc.pour().unwrap();
+    for _ in 0..3 {
+        mc.tap(Tap::Lift { gamma: 0.25 }).unwrap();
+    }
+    assert_eq!(hex(field(b, "hash")), mc.state_hash(), "{b}");
+
+    // A damaged file is refused by the resuming process, which exits non-zero.
+    let mut damaged = std::fs::read(&file).unwrap();
+    damaged[bytes as usize / 2] ^= 0x10;
+    std::fs::write(&file, &damaged).unwrap();
+    let out = Command::new(exe)
+        .args(["resume", path, n, taps, k])
+        .output()
+        .expect("run replay");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("snapshot corrupt"),
+        "damaged snapshot: {}\n{stderr}",
+        out.status
+    );
+    std::fs::remove_file(&file).ok();
+}
+
+#[test]
+fn replay_golden_through_c_equals_rust() {
+    use tapsim_suite::golden;
+    let exe = replay_exe();
+    let out = run(exe, &["golden"]);
+    let line = only_line(&out, "golden");
+    println!("{line}");
+    // The same constants tests/replay.rs pins for the Rust API.
+    assert_eq!(hex(field(line, "hash")), golden::HASH, "{line}");
+    assert_eq!(hex(field(line, "v_bits")), golden::FRACTION_BITS, "{line}");
+    assert_eq!(
+        field(line, "trials").parse::<u64>().unwrap(),
+        golden::TRIALS,
+        "{line}"
+    );
+    let snapshot = (
+        field(line, "snapshot_bytes").parse::<usize>().unwrap(),
+        hex(field(line, "snapshot_fnv")),
+    );
+    assert_eq!(snapshot, golden::SNAPSHOT, "{line}");
+}

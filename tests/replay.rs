@@ -5,20 +5,14 @@
 use tapsim_kernel::mc::{Mc, McConfig, Outcome, Tap};
 use tapsim_kernel::snapshot::{self, fnv1a64, CHECKSUM_LEN, HEADER_LEN};
 use tapsim_kernel::Error;
-use tapsim_suite::new_mc;
+use tapsim_suite::{golden, new_mc};
 
 const GAMMA: Tap = Tap::Lift { gamma: 0.25 };
 
-/// The golden scenario's bed: 500 spheres in a 6 d × 6 d box (about 12 d deep, so the bulk slab
-/// `[2 d, H_s − 2 d]` is well inside it).
+/// The golden scenario's bed (`tapsim_suite::golden`, shared with the C golden test): 500
+/// spheres in a 6 d × 6 d box.
 fn small() -> McConfig {
-    McConfig {
-        particles: 500,
-        box_x: 6.0,
-        box_z: 6.0,
-        seed: 20_240_611,
-        ..McConfig::default()
-    }
+    golden::config()
 }
 
 fn snapshot_of(mc: &Mc<'_>) -> Vec<u8> {
@@ -96,21 +90,24 @@ fn fingerprint(mc: &Mc<'_>) -> Fingerprint {
 
 // ---- golden ---------------------------------------------------------------------------------
 
-/// Pinned at commit e480e39 (the kernel's first MC engine); any change of the engine's results, or
-/// of the hash's order, changes them. Runs in debug and in release (`cargo test --release`).
-const GOLDEN_HASH: u64 = 0xa58e_d494_bbe5_916b;
-const GOLDEN_FRACTION_BITS: u64 = 0x3fe2_6bc0_87c2_c71f; // 0.5756533290461653
-const GOLDEN_TRIALS: u64 = 12_586_812;
-/// Length and FNV-1a 64 of the scenario's final snapshot: pins the byte format as well.
-const GOLDEN_SNAPSHOT: (usize, u64) = (12_204, 0x7069_5031_5a0d_5e82);
+// The golden values live in `tapsim_suite::golden`: `tests/capi_examples.rs` checks that the same
+// scenario through the C ABI reaches them too. Runs in debug and in release.
+const GOLDEN_HASH: u64 = golden::HASH;
+const GOLDEN_FRACTION_BITS: u64 = golden::FRACTION_BITS;
+const GOLDEN_TRIALS: u64 = golden::TRIALS;
+const GOLDEN_SNAPSHOT: (usize, u64) = golden::SNAPSHOT;
 
 #[test]
 fn golden_hash_of_pour_and_five_taps() {
     let mut mc = new_mc(&small()).unwrap();
     let pour = mc.pour().unwrap();
     assert_eq!(pour.outcome, Outcome::Converged, "{pour:?}");
-    for k in 0..5 {
-        let tap = mc.tap(GAMMA).unwrap();
+    for k in 0..golden::TAPS {
+        let tap = mc
+            .tap(Tap::Lift {
+                gamma: golden::GAMMA,
+            })
+            .unwrap();
         assert_eq!(tap.outcome, Outcome::Converged, "tap {k}: {tap:?}");
     }
     let m = mc.measure().unwrap();

@@ -25,6 +25,8 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 #![allow(non_camel_case_types)]
 
+#[cfg(all(not(feature = "std"), not(test)))]
+mod abort;
 #[macro_use]
 mod boundary;
 mod ptr;

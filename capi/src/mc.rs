@@ -654,6 +654,138 @@ pub unsafe extern "C" fn tapsim_mc_get_config(
     })
 }
 
+/// Writes to `*hash` the state hash: FNV-1a 64 over the bits of everything that decides the
+/// simulation's future (the configuration's digest, the placed centers, δ, the operation in
+/// progress and its settle record, the counters and the random stream), in the fixed order the
+/// kernel documents (`Mc::state_hash`). Equal hashes mean equal futures: the same configuration and
+/// calls give the same hash in every build, through C or Rust, and a restored snapshot has the hash
+/// of the state it was written from. Cheap (O(N)); works at any time, also during a pour or tap.
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED` (`hash`); handle errors as
+/// `tapsim_mc_begin_pour`.
+///
+/// # Safety
+/// `sim` as in `tapsim_mc_begin_pour`; `hash` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_state_hash(
+    sim: *mut tapsim_mc,
+    hash: *mut u64,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(hash, &handle.region) }?;
+        out.write(handle.mc.state_hash());
+        Ok(())
+    })
+}
+
+/// Writes to `*size` the bytes a snapshot of the current state takes (`204 + 24 × placed`): the
+/// `len` `tapsim_mc_snapshot_write` needs now. At most `tapsim_mc_snapshot_max_size`.
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED` (`size`); handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_mc_begin_pour`; `size` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_snapshot_size(
+    sim: *mut tapsim_mc,
+    size: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(size, &handle.region) }?;
+        out.write(handle.mc.snapshot_size());
+        Ok(())
+    })
+}
+
+/// Writes to `*size` the largest snapshot a simulation of `config` can write (all N spheres
+/// placed: `204 + 24 N` bytes). A pure function of the configuration: a firmware host sizes a
+/// static snapshot buffer with it once.
+///
+/// # Errors
+/// As `tapsim_mc_storage_size`.
+///
+/// # Safety
+/// `config` as in `tapsim_mc_storage_size`; `size` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_snapshot_max_size(
+    config: *const tapsim_mc_config,
+    size: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!({
+        // SAFETY: the function's contract.
+        let config = unsafe { ptr::config(config) }?.to_kernel()?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(size, &Region::NONE) }?;
+        out.write(kernel(Mc::max_snapshot_size(&config))?);
+        Ok(())
+    })
+}
+
+/// Writes a snapshot of the whole state into `out[0 .. *written]` (`out` holds `len` bytes;
+/// `tapsim_mc_snapshot_size` says how many are needed now, `tapsim_mc_snapshot_max_size` how many
+/// ever). Works at any time, also in the middle of a pour or a settle: reading the snapshot back
+/// (here, in another simulation or in another process) continues exactly as this one would, bit
+/// for bit. The format is versioned, little-endian and checksummed (FNV-1a 64); it is portable
+/// between builds and machines. Nothing is written on error.
+///
+/// # Errors
+/// `TAPSIM_ERR_BUFFER_TOO_SMALL` (`len`), `TAPSIM_ERR_INVALID_ARGUMENT` (`len` too large to
+/// address); `TAPSIM_ERR_NULL` (`out` or `written`), `TAPSIM_ERR_MISALIGNED` (`written`),
+/// `TAPSIM_ERR_ALIASED` (either inside the simulation's storage); handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_mc_begin_pour`; `out` is NULL or writable for `len` bytes; `written` is
+/// NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_snapshot_write(
+    sim: *mut tapsim_mc,
+    out: *mut u8,
+    len: usize,
+    written: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let written = unsafe { ptr::output(written, &handle.region) }?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output_slice(out, len, &handle.region) }?;
+        written.write(kernel(handle.mc.write_snapshot(out))?);
+        Ok(())
+    })
+}
+
+/// Replaces the whole state of `sim` with the snapshot in `bytes` (exactly the `len` bytes
+/// `tapsim_mc_snapshot_write` wrote), written by a simulation of a compatible configuration: every
+/// field of `tapsim_mc_config` equal except `seed` and `stream`, which are taken from the snapshot.
+/// An operation in progress in the snapshot continues on the next `tapsim_mc_advance`; one in
+/// progress in `sim` is replaced. Everything is checked before anything changes: a refused
+/// snapshot leaves `sim` exactly as it was (same state hash).
+///
+/// # Errors
+/// `TAPSIM_ERR_SNAPSHOT_TRUNCATED` (shorter than its header says), `TAPSIM_ERR_SNAPSHOT_CORRUPT`
+/// (wrong magic, length or checksum, or a value out of range), `TAPSIM_ERR_SNAPSHOT_VERSION`
+/// (a format this library does not read), `TAPSIM_ERR_SNAPSHOT_INCOMPATIBLE` (another engine or
+/// configuration); `TAPSIM_ERR_NULL`, `TAPSIM_ERR_INVALID_ARGUMENT` (`len` too large to address),
+/// `TAPSIM_ERR_ALIASED` (`bytes` inside the simulation's storage); handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_mc_begin_pour`; `bytes` is NULL or readable for `len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_mc_snapshot_read(
+    sim: *mut tapsim_mc,
+    bytes: *const u8,
+    len: usize,
+) -> tapsim_status {
+    ffi_boundary!(sim = sim, |handle| {
+        // SAFETY: the function's contract.
+        let bytes = unsafe { ptr::input_slice(bytes, len, &handle.region) }?;
+        kernel(handle.mc.read_snapshot(bytes))
+    })
+}
+
 #[cfg(all(test, feature = "std"))]
 mod tests {
     use super::*;

@@ -285,6 +285,10 @@ mod tests {
             Error::Idle,
             Error::Empty,
             Error::GridTooLow,
+            Error::SnapshotTruncated,
+            Error::SnapshotCorrupt,
+            Error::SnapshotVersion,
+            Error::SnapshotIncompatible,
         ];
         let mut seen: Vec<tapsim_status> = errors.iter().map(|&e| from_error(e)).collect();
         assert!(seen.iter().all(|s| (100..200).contains(s)));
