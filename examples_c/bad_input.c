@@ -1,7 +1,8 @@
 /* Every function with bad input: NULL, NaN, negative or zero sizes, too-small buffers, misaligned
  * or aliased buffers, overlapping imported positions, unknown enum values, a stale or
- * uninitialised config, a busy or empty simulation. Each must give its status, write no output,
- * and leave the simulation's measures and positions exactly as they were.
+ * uninitialised config, a busy or empty simulation, truncated, corrupted, wrong-version and
+ * incompatible snapshots. Each must give its status, write no output, and leave the simulation's
+ * measures, positions and state hash exactly as they were.
  *
  * Output: one line per failed check on stderr, then
  *   bad_input checks C failures F
@@ -98,7 +99,9 @@ static void statuses(void)
         TAPSIM_ERR_INVALID_CONFIG, TAPSIM_ERR_BOX_TOO_SMALL, TAPSIM_ERR_STORAGE_TOO_SMALL,
         TAPSIM_ERR_CAPACITY, TAPSIM_ERR_OVERLAP, TAPSIM_ERR_OUTSIDE_BOX, TAPSIM_ERR_NOT_FINITE,
         TAPSIM_ERR_WRONG_LENGTH, TAPSIM_ERR_BUFFER_TOO_SMALL, TAPSIM_ERR_INVALID_ARGUMENT,
-        TAPSIM_ERR_BUSY, TAPSIM_ERR_IDLE, TAPSIM_ERR_EMPTY, TAPSIM_ERR_GRID_TOO_LOW};
+        TAPSIM_ERR_BUSY, TAPSIM_ERR_IDLE, TAPSIM_ERR_EMPTY, TAPSIM_ERR_GRID_TOO_LOW,
+        TAPSIM_ERR_SNAPSHOT_TRUNCATED, TAPSIM_ERR_SNAPSHOT_CORRUPT, TAPSIM_ERR_SNAPSHOT_VERSION,
+        TAPSIM_ERR_SNAPSHOT_INCOMPATIBLE};
     const char *unknown = tapsim_status_str(999);
     size_t i, j;
     CHECK(unknown != NULL && strcmp(unknown, "unknown tapsim status") == 0);
@@ -244,6 +247,17 @@ static void creation(void)
     memset(zeros, 0, sizeof zeros);
     EXPECT(tapsim_mc_pour((tapsim_mc *)(void *)zeros, NULL), TAPSIM_ERR_BAD_HANDLE);
     EXPECT(tapsim_mc_destroy((tapsim_mc *)(void *)zeros), TAPSIM_ERR_BAD_HANDLE);
+    {
+        uint64_t hash = 5;
+        uint8_t bytes[8] = {0};
+        EXPECT(tapsim_mc_state_hash((tapsim_mc *)(void *)zeros, &hash), TAPSIM_ERR_BAD_HANDLE);
+        EXPECT(tapsim_mc_snapshot_size((tapsim_mc *)(void *)zeros, &need), TAPSIM_ERR_BAD_HANDLE);
+        EXPECT(tapsim_mc_snapshot_write((tapsim_mc *)(void *)zeros, bytes, 8, &need),
+               TAPSIM_ERR_BAD_HANDLE);
+        EXPECT(tapsim_mc_snapshot_read((tapsim_mc *)(void *)zeros, bytes, 8),
+               TAPSIM_ERR_BAD_HANDLE);
+        CHECK(hash == 5);
+    }
     EXPECT(tapsim_mc_destroy(NULL), TAPSIM_OK);
     EXPECT(tapsim_mc_init(buffer, need + 64, &c, &sim), TAPSIM_OK);
     CHECK(sim != sentinel && sim != NULL);
@@ -275,6 +289,15 @@ static void null_handles(void)
     EXPECT(tapsim_mc_set_positions(NULL, out, 8), TAPSIM_ERR_NULL);
     EXPECT(tapsim_mc_get_info(NULL, &info), TAPSIM_ERR_NULL);
     EXPECT(tapsim_mc_get_config(NULL, &c), TAPSIM_ERR_NULL);
+    {
+        uint64_t hash = 0;
+        uint8_t bytes[8] = {0};
+        EXPECT(tapsim_mc_state_hash(NULL, &hash), TAPSIM_ERR_NULL);
+        EXPECT(tapsim_mc_snapshot_size(NULL, &n), TAPSIM_ERR_NULL);
+        EXPECT(tapsim_mc_snapshot_write(NULL, bytes, sizeof bytes, &n), TAPSIM_ERR_NULL);
+        EXPECT(tapsim_mc_snapshot_read(NULL, bytes, sizeof bytes), TAPSIM_ERR_NULL);
+        CHECK(hash == 0);
+    }
 }
 
 /* A simulation with no bed yet, and one busy with a pour. */
@@ -438,6 +461,188 @@ static void refusals(tapsim_mc *sim)
     CHECK(p.done == 1 && p.outcome == TAPSIM_OUTCOME_CONVERGED);
 }
 
+/* A snapshot of `N` spheres: 204 + 24 N bytes (the layout in the kernel's docs). */
+#define SNAPSHOT_BYTES (204 + 24 * N)
+/* Header offsets of the snapshot format (kernel/src/snapshot.rs). */
+#define AT_VERSION 8
+#define AT_ENGINE 12
+#define AT_PAYLOAD_LEN 16
+
+/* The snapshot `bytes` (`len`) is refused with `want`, and `sim` keeps its hash and state. */
+static void refused_snapshot(tapsim_mc *sim, const state *before, uint64_t hash,
+                             const uint8_t *bytes, size_t len, tapsim_status want)
+{
+    uint64_t now = 0;
+    EXPECT(tapsim_mc_snapshot_read(sim, bytes, len), want);
+    EXPECT(tapsim_mc_state_hash(sim, &now), TAPSIM_OK);
+    CHECK(now == hash);
+    UNCHANGED(sim, before);
+}
+
+/* The state hash and snapshots of a poured, idle bed: every refusal leaves it as it was. */
+static void snapshots(tapsim_mc *sim)
+{
+    static state before;
+    static uint8_t snap[SNAPSHOT_BYTES + 16], bad[SNAPSHOT_BYTES + 16], other_snap[SNAPSHOT_BYTES];
+    tapsim_mc_config c = small_config(), junk;
+    tapsim_mc *other = NULL;
+    tapsim_mc_progress p;
+    tapsim_mc_info info;
+    uint64_t hash = 0, hash2 = 0, keep_hash = 777;
+    size_t size = 4242, max = 4242, written = 4242, i, wrong_status = 0, moved = 0;
+    unsigned char bytes[64];
+    uint32_t version = 2;
+
+    snapshot(sim, &before);
+    /* The largest snapshot, from the configuration alone. */
+    memset(&junk, 0xA5, sizeof junk);
+    EXPECT(tapsim_mc_snapshot_max_size(NULL, &max), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_snapshot_max_size(&c, NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_snapshot_max_size(&junk, &max), TAPSIM_ERR_CONFIG_VERSION);
+    EXPECT(tapsim_mc_snapshot_max_size(&c, (size_t *)(void *)(bytes + 1)), TAPSIM_ERR_MISALIGNED);
+    junk = c;
+    junk.particles = 0;
+    EXPECT(tapsim_mc_snapshot_max_size(&junk, &max), TAPSIM_ERR_INVALID_CONFIG);
+    junk = c;
+    junk.box_x = 2.0;
+    EXPECT(tapsim_mc_snapshot_max_size(&junk, &max), TAPSIM_ERR_BOX_TOO_SMALL);
+    junk = c;
+    junk.lateral_amplitude = 7;
+    EXPECT(tapsim_mc_snapshot_max_size(&junk, &max), TAPSIM_ERR_UNKNOWN_ENUM);
+    CHECK(max == 4242);
+    EXPECT(tapsim_mc_snapshot_max_size(&c, &max), TAPSIM_OK);
+    CHECK(max == SNAPSHOT_BYTES);
+
+    /* Hash and size: NULL, misaligned and aliased outputs. */
+    EXPECT(tapsim_mc_state_hash(sim, NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_state_hash(sim, (uint64_t *)(void *)(bytes + 1)), TAPSIM_ERR_MISALIGNED);
+    EXPECT(tapsim_mc_state_hash(sim, (uint64_t *)(void *)sim), TAPSIM_ERR_ALIASED);
+    EXPECT(tapsim_mc_snapshot_size(sim, NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_snapshot_size(sim, (size_t *)(void *)(bytes + 1)), TAPSIM_ERR_MISALIGNED);
+    EXPECT(tapsim_mc_snapshot_size(sim, (size_t *)(void *)sim), TAPSIM_ERR_ALIASED);
+    UNCHANGED(sim, &before);
+    EXPECT(tapsim_mc_state_hash(sim, &hash), TAPSIM_OK);
+    EXPECT(tapsim_mc_state_hash(sim, &hash2), TAPSIM_OK);
+    CHECK(hash == hash2);
+    EXPECT(tapsim_mc_snapshot_size(sim, &size), TAPSIM_OK);
+    CHECK(size == SNAPSHOT_BYTES);
+
+    /* Write: NULL, too small, unaddressable, aliased; nothing written. */
+    memset(snap, 0xEE, sizeof snap);
+    EXPECT(tapsim_mc_snapshot_write(sim, NULL, sizeof snap, &written), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_snapshot_write(sim, snap, sizeof snap, NULL), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_mc_snapshot_write(sim, snap, 0, &written), TAPSIM_ERR_BUFFER_TOO_SMALL);
+    EXPECT(tapsim_mc_snapshot_write(sim, snap, 32, &written), TAPSIM_ERR_BUFFER_TOO_SMALL);
+    EXPECT(tapsim_mc_snapshot_write(sim, snap, size - 1, &written), TAPSIM_ERR_BUFFER_TOO_SMALL);
+    EXPECT(tapsim_mc_snapshot_write(sim, snap, (size_t)-1, &written),
+           TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_mc_snapshot_write(sim, (uint8_t *)(void *)sim, size, &written),
+           TAPSIM_ERR_ALIASED);
+    EXPECT(tapsim_mc_snapshot_write(sim, snap, size, (size_t *)(void *)(bytes + 1)),
+           TAPSIM_ERR_MISALIGNED);
+    EXPECT(tapsim_mc_snapshot_write(sim, snap, size, (size_t *)(void *)sim), TAPSIM_ERR_ALIASED);
+    for (i = 0; i < sizeof snap && snap[i] == 0xEE; i++) {
+    }
+    CHECK(i == sizeof snap && written == 4242);
+    UNCHANGED(sim, &before);
+    /* A larger buffer than needed is fine; exactly `size` bytes are written. */
+    EXPECT(tapsim_mc_snapshot_write(sim, snap, sizeof snap, &written), TAPSIM_OK);
+    CHECK(written == size && snap[size] == 0xEE);
+    EXPECT(tapsim_mc_state_hash(sim, &hash2), TAPSIM_OK);
+    CHECK(hash2 == hash); /* writing changes nothing */
+
+    /* Read: NULL, unaddressable, aliased. */
+    refused_snapshot(sim, &before, hash, NULL, size, TAPSIM_ERR_NULL);
+    refused_snapshot(sim, &before, hash, snap, (size_t)-1, TAPSIM_ERR_INVALID_ARGUMENT);
+    refused_snapshot(sim, &before, hash, (const uint8_t *)(const void *)sim, size,
+                     TAPSIM_ERR_ALIASED);
+
+    /* Truncated at every length, and one byte too long. */
+    for (i = 0; i < size; i++) {
+        keep_hash = 0;
+        if (tapsim_mc_snapshot_read(sim, snap, i) != TAPSIM_ERR_SNAPSHOT_TRUNCATED ||
+            tapsim_mc_state_hash(sim, &keep_hash) != TAPSIM_OK || keep_hash != hash) {
+            wrong_status++;
+        }
+    }
+    CHECK(wrong_status == 0);
+    refused_snapshot(sim, &before, hash, snap, 1, TAPSIM_ERR_SNAPSHOT_TRUNCATED);
+    refused_snapshot(sim, &before, hash, snap, size - 1, TAPSIM_ERR_SNAPSHOT_TRUNCATED);
+    refused_snapshot(sim, &before, hash, snap, size + 1, TAPSIM_ERR_SNAPSHOT_CORRUPT);
+
+    /* Every single flipped byte is refused with a snapshot status (which one depends on the
+     * field: the version's bytes give VERSION, the engine's INCOMPATIBLE, the length's TRUNCATED
+     * or CORRUPT, anything else CORRUPT), and the state hash stays. */
+    wrong_status = 0;
+    for (i = 0; i < size; i++) {
+        tapsim_status got;
+        memcpy(bad, snap, size);
+        bad[i] ^= (uint8_t)(1u << (i % 8));
+        got = tapsim_mc_snapshot_read(sim, bad, size);
+        keep_hash = 0;
+        if (tapsim_mc_state_hash(sim, &keep_hash) != TAPSIM_OK || keep_hash != hash) {
+            moved++;
+        }
+        if (i >= AT_VERSION && i < AT_VERSION + 4) {
+            wrong_status += got != TAPSIM_ERR_SNAPSHOT_VERSION;
+        } else if (i >= AT_ENGINE && i < AT_ENGINE + 4) {
+            wrong_status += got != TAPSIM_ERR_SNAPSHOT_INCOMPATIBLE;
+        } else if (i >= AT_PAYLOAD_LEN && i < AT_PAYLOAD_LEN + 8) {
+            wrong_status +=
+                got != TAPSIM_ERR_SNAPSHOT_TRUNCATED && got != TAPSIM_ERR_SNAPSHOT_CORRUPT;
+        } else {
+            wrong_status += got != TAPSIM_ERR_SNAPSHOT_CORRUPT;
+        }
+    }
+    CHECK(wrong_status == 0 && moved == 0);
+    UNCHANGED(sim, &before);
+    /* Explicitly: a bad magic, a later format version, zeroed bytes. */
+    memcpy(bad, snap, size);
+    bad[0] = 'X';
+    refused_snapshot(sim, &before, hash, bad, size, TAPSIM_ERR_SNAPSHOT_CORRUPT);
+    memcpy(bad, snap, size);
+    memcpy(bad + AT_VERSION, &version, sizeof version); /* little-endian hosts: version 2 */
+    refused_snapshot(sim, &before, hash, bad, size, TAPSIM_ERR_SNAPSHOT_VERSION);
+    memset(bad, 0, size);
+    refused_snapshot(sim, &before, hash, bad, size, TAPSIM_ERR_SNAPSHOT_CORRUPT);
+
+    /* Incompatible: an intact snapshot of another configuration, both ways. */
+    junk = c;
+    junk.delta_tap *= 0.5;
+    TRY(tapsim_mc_create(&junk, &other));
+    TRY(tapsim_mc_pour(other, NULL));
+    EXPECT(tapsim_mc_snapshot_write(other, other_snap, sizeof other_snap, &written), TAPSIM_OK);
+    refused_snapshot(sim, &before, hash, other_snap, written, TAPSIM_ERR_SNAPSHOT_INCOMPATIBLE);
+    EXPECT(tapsim_mc_state_hash(other, &hash2), TAPSIM_OK);
+    EXPECT(tapsim_mc_snapshot_read(other, snap, size), TAPSIM_ERR_SNAPSHOT_INCOMPATIBLE);
+    EXPECT(tapsim_mc_state_hash(other, &keep_hash), TAPSIM_OK);
+    CHECK(keep_hash == hash2);
+    TRY(tapsim_mc_destroy(other));
+    /* Another particle count. */
+    junk = c;
+    junk.particles = N - 1;
+    TRY(tapsim_mc_create(&junk, &other));
+    EXPECT(tapsim_mc_snapshot_read(other, snap, size), TAPSIM_ERR_SNAPSHOT_INCOMPATIBLE);
+    TRY(tapsim_mc_destroy(other));
+
+    /* The valid snapshot restores the state: after a tap, and over a tap in progress. */
+    TRY(tapsim_mc_tap(sim, TAPSIM_TAP_LIFT, 0.25, &p));
+    EXPECT(tapsim_mc_state_hash(sim, &hash2), TAPSIM_OK);
+    CHECK(hash2 != hash);
+    EXPECT(tapsim_mc_snapshot_read(sim, snap, size), TAPSIM_OK);
+    EXPECT(tapsim_mc_state_hash(sim, &hash2), TAPSIM_OK);
+    CHECK(hash2 == hash);
+    UNCHANGED(sim, &before);
+    TRY(tapsim_mc_begin_tap(sim, TAPSIM_TAP_LIFT, 0.25, &p));
+    TRY(tapsim_mc_advance(sim, 1000, &p));
+    EXPECT(tapsim_mc_snapshot_read(sim, snap, size), TAPSIM_OK);
+    EXPECT(tapsim_mc_get_info(sim, &info), TAPSIM_OK);
+    CHECK(info.busy == 0);
+    EXPECT(tapsim_mc_state_hash(sim, &hash2), TAPSIM_OK);
+    CHECK(hash2 == hash);
+    UNCHANGED(sim, &before);
+}
+
 int main(void)
 {
     tapsim_mc_config c = small_config();
@@ -452,6 +657,7 @@ int main(void)
     TRY(tapsim_mc_create(&c, &sim));
     TRY(tapsim_mc_pour(sim, NULL));
     refusals(sim);
+    snapshots(sim);
     {
         /* A settle of the bed as it is: accepted on a poured bed, and said so in the progress. */
         tapsim_mc_progress p;

@@ -8,7 +8,12 @@
  *   pour outcome O v V
  *   tap I outcome O v V
  *   profile bins K sum S
+ *   positions written W
+ *   snapshot bytes B max M restored_hash_equal E
  *   heap allocations A frees F
+ *
+ * It uses no tapsim_mc_create / tapsim_mc_destroy, so it links against the firmware build of the
+ * library too (no std, no heap: .ci/firmware.sh).
  */
 #include <string.h>
 
@@ -19,10 +24,14 @@
 /* Room for the configuration below, checked against tapsim_mc_storage_size at run time. Doubles
  * give the TAPSIM_STORAGE_ALIGN (8-byte) alignment the buffer needs. */
 #define STORAGE_DOUBLES (1u << 15)
+/* Room for any snapshot of the configuration below (204 + 24 N bytes), checked against
+ * tapsim_mc_snapshot_max_size at run time. */
+#define SNAPSHOT_BYTES 8192
 
 static double storage[STORAGE_DOUBLES];
 static double positions[3 * PARTICLES];
 static double profile[4096];
+static uint8_t snapshot[SNAPSHOT_BYTES];
 
 static int counting;
 static unsigned long allocations, frees;
@@ -71,7 +80,8 @@ int main(void)
     tapsim_mc *sim = NULL;
     tapsim_mc_progress pour, taps[TAPS];
     tapsim_mc_measures after_pour, after_tap[TAPS];
-    size_t need = 0, written = 0, bins = 0, k;
+    size_t need = 0, written = 0, bins = 0, k, snapshot_max = 0, snapshot_len = 0;
+    uint64_t hash = 0, restored_hash = 1;
     double sum = 0.0;
     void *probe;
     /* Called through volatile pointers so the compiler cannot elide the probe's malloc/free. */
@@ -95,8 +105,10 @@ int main(void)
     config.box_x = 5.0;
     config.box_z = 5.0;
     TRY(tapsim_mc_storage_size(&config, &need));
-    if (need > sizeof storage) {
-        fprintf(stderr, "static buffer too small: need %lu bytes\n", (unsigned long)need);
+    TRY(tapsim_mc_snapshot_max_size(&config, &snapshot_max));
+    if (need > sizeof storage || snapshot_max > sizeof snapshot) {
+        fprintf(stderr, "static buffer too small: need %lu and %lu bytes\n", (unsigned long)need,
+                (unsigned long)snapshot_max);
         return 1;
     }
 
@@ -110,6 +122,12 @@ int main(void)
     }
     TRY(tapsim_mc_profile(sim, 0.05, profile, sizeof profile / sizeof profile[0], &bins));
     TRY(tapsim_mc_positions(sim, positions, sizeof positions / sizeof positions[0], &written));
+    /* Save the state, tap once more, and restore it: the hash is the saved state's again. */
+    TRY(tapsim_mc_state_hash(sim, &hash));
+    TRY(tapsim_mc_snapshot_write(sim, snapshot, sizeof snapshot, &snapshot_len));
+    TRY(tapsim_mc_tap(sim, TAPSIM_TAP_LIFT, 0.25, NULL));
+    TRY(tapsim_mc_snapshot_read(sim, snapshot, snapshot_len));
+    TRY(tapsim_mc_state_hash(sim, &restored_hash));
     counting = 0;
 
     for (k = 0; k < bins; k++) {
@@ -123,6 +141,9 @@ int main(void)
     }
     printf("profile bins %lu sum %.6f\n", (unsigned long)bins, sum);
     printf("positions written %lu\n", (unsigned long)written);
+    printf("snapshot bytes %lu max %lu restored_hash_equal %d\n", (unsigned long)snapshot_len,
+           (unsigned long)snapshot_max, restored_hash == hash);
     printf("heap allocations %lu frees %lu\n", allocations, frees);
-    return allocations == 0 && frees == 0 && written == 3 * PARTICLES ? 0 : 1;
+    return allocations == 0 && frees == 0 && written == 3 * PARTICLES && restored_hash == hash ? 0
+                                                                                                 : 1;
 }

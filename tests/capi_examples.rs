@@ -221,6 +221,10 @@ fn static_storage_never_touches_the_heap() {
         .unwrap();
     assert!((sum - 1.0).abs() < 1e-6, "profile sums to {sum}");
     assert!(out.contains("positions written 900"), "{out}");
+    assert!(
+        out.contains("snapshot bytes 7404 max 7404 restored_hash_equal 1"),
+        "{out}"
+    );
 }
 
 #[test]

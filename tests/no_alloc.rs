@@ -1,5 +1,7 @@
 //! Zero allocation: a counting global allocator shows that pour, tap, advance, measure, profile,
-//! the state hash and snapshots allocate nothing once the simulation and its buffers exist.
+//! the state hash and snapshots allocate nothing once the simulation and its buffers exist —
+//! through the Rust API and through the C ABI (the `extern "C"` functions of `tapsim-capi`, called
+//! here as a C host would, over a caller buffer).
 //!
 //! Only allocations made by the test's own thread while it is armed are counted, so the test
 //! harness and tests on other threads cannot disturb the count. Run in debug and release:
@@ -125,4 +127,146 @@ fn simulation_calls_allocate_nothing() {
     let sum = result.expect("the calls succeed");
     std::hint::black_box(sum);
     assert_eq!(n, 0, "simulation calls made {n} allocations or frees");
+}
+
+/// Counts a C call that did not return `TAPSIM_OK`. Inside the counted region nothing may panic or
+/// format (that would allocate), so failures are counted there and asserted after disarming.
+fn ok(status: tapsim::tapsim_status, failed: &mut u32) {
+    if status != tapsim::TAPSIM_OK {
+        *failed += 1;
+    }
+}
+
+#[test]
+fn c_abi_calls_allocate_nothing() {
+    use core::ffi::c_void;
+    use core::ptr::null_mut;
+    use tapsim::mc::*;
+    use tapsim::*;
+
+    // Set-up: the configuration, the simulations' buffers and every output buffer.
+    let mut config = tapsim_mc_config_default();
+    config.particles = 300;
+    config.box_x = 5.0;
+    config.box_z = 5.0;
+    config.seed = 8;
+    let (mut need, mut max) = (0usize, 0usize);
+    unsafe {
+        assert_eq!(tapsim_mc_storage_size(&config, &mut need), TAPSIM_OK);
+        assert_eq!(tapsim_mc_snapshot_max_size(&config, &mut max), TAPSIM_OK);
+    }
+    let mut buffer = vec![0u64; need.div_ceil(8)];
+    let mut other_buffer = vec![0u64; need.div_ceil(8)];
+    let mut snapshot = vec![0u8; max];
+    let mut damaged = vec![0u8; max];
+    let mut profile = vec![0.0f64; 4096];
+    let mut positions = vec![0.0f64; 3 * 300];
+    let (mut sim, mut other) = (null_mut(), null_mut());
+    let mut progress = core::mem::MaybeUninit::<tapsim_mc_progress>::uninit();
+    let mut measures = core::mem::MaybeUninit::<tapsim_mc_measures>::uninit();
+    let mut info = core::mem::MaybeUninit::<tapsim_mc_info>::uninit();
+
+    let ((failed, refused, sum), n) = allocations_in(|| unsafe {
+        let (mut failed, mut refused, mut sum) = (0u32, 0u32, 0u64);
+        let (mut hash, mut len, mut size, mut bins, mut written) = (0u64, 0, 0, 0, 0);
+        let p = progress.as_mut_ptr();
+        let f = &mut failed;
+        ok(
+            tapsim_mc_init(
+                buffer.as_mut_ptr().cast::<c_void>(),
+                need,
+                &config,
+                &mut sim,
+            ),
+            f,
+        );
+        ok(
+            tapsim_mc_init(
+                other_buffer.as_mut_ptr().cast::<c_void>(),
+                need,
+                &config,
+                &mut other,
+            ),
+            f,
+        );
+        ok(tapsim_mc_pour(sim, p), f);
+        ok(tapsim_mc_tap(sim, TAPSIM_TAP_LIFT, 0.25, p), f);
+        ok(tapsim_mc_tap(sim, TAPSIM_TAP_DILATE, 1.05, p), f);
+        ok(tapsim_mc_begin_tap(sim, TAPSIM_TAP_LIFT, 0.25, p), f);
+        ok(tapsim_mc_get_info(sim, info.as_mut_ptr()), f);
+        ok(
+            tapsim_mc_advance(sim, (*info.as_ptr()).sample_every + 7, p),
+            f,
+        );
+        // Mid-settle: hash and snapshot, restore into the other simulation.
+        ok(tapsim_mc_state_hash(sim, &mut hash), f);
+        sum ^= hash;
+        ok(tapsim_mc_snapshot_size(sim, &mut size), f);
+        ok(
+            tapsim_mc_snapshot_write(sim, snapshot.as_mut_ptr(), snapshot.len(), &mut len),
+            f,
+        );
+        sum += (size + len) as u64;
+        ok(tapsim_mc_snapshot_read(other, snapshot.as_ptr(), len), f);
+        ok(tapsim_mc_state_hash(other, &mut hash), f);
+        sum ^= hash;
+        damaged[..len].copy_from_slice(&snapshot[..len]);
+        damaged[len / 2] ^= 1;
+        refused += u32::from(
+            tapsim_mc_snapshot_read(other, damaged.as_ptr(), len) == TAPSIM_ERR_SNAPSHOT_CORRUPT,
+        );
+        refused += u32::from(
+            tapsim_mc_snapshot_read(other, snapshot.as_ptr(), len - 1)
+                == TAPSIM_ERR_SNAPSHOT_TRUNCATED,
+        );
+        refused += u32::from(
+            tapsim_mc_snapshot_write(sim, snapshot.as_mut_ptr(), len - 1, &mut written)
+                == TAPSIM_ERR_BUFFER_TOO_SMALL,
+        );
+        loop {
+            ok(tapsim_mc_advance(sim, 100_000, p), f);
+            if (*p).done == 1 {
+                break;
+            }
+        }
+        ok(tapsim_mc_begin_settle(sim, p), f);
+        ok(tapsim_mc_cancel(sim), f);
+        ok(tapsim_mc_measure(sim, measures.as_mut_ptr()), f);
+        sum += (*measures.as_ptr()).trials;
+        ok(tapsim_mc_profile_len(sim, 0.05, &mut bins), f);
+        ok(
+            tapsim_mc_profile(sim, 0.05, profile.as_mut_ptr(), bins, &mut written),
+            f,
+        );
+        sum += written as u64;
+        ok(
+            tapsim_mc_positions(sim, positions.as_mut_ptr(), positions.len(), &mut written),
+            f,
+        );
+        ok(tapsim_mc_cancel(other), f);
+        ok(
+            tapsim_mc_set_positions(other, positions.as_ptr(), written),
+            f,
+        );
+        ok(tapsim_mc_state_hash(other, &mut hash), f);
+        sum ^= hash;
+        // Refused calls allocate nothing either (a status, no message).
+        refused += u32::from(
+            tapsim_mc_begin_tap(sim, TAPSIM_TAP_LIFT, -1.0, p) == TAPSIM_ERR_INVALID_ARGUMENT,
+        );
+        refused += u32::from(tapsim_mc_advance(sim, 10, p) == TAPSIM_ERR_IDLE);
+        refused += u32::from(tapsim_mc_state_hash(sim, null_mut()) == TAPSIM_ERR_NULL);
+        (failed, refused, sum)
+    });
+    std::hint::black_box(sum);
+    // The counter sees the C ABI's allocations: tapsim_mc_create allocates its buffer.
+    let (_, created) = allocations_in(|| unsafe {
+        let mut owned = null_mut();
+        let s = tapsim_mc_create(&config, &mut owned);
+        (s, tapsim_mc_destroy(owned))
+    });
+    assert!(created >= 2, "create and destroy counted {created}");
+    assert_eq!(failed, 0, "{failed} C calls failed");
+    assert_eq!(refused, 6, "a refusal gave the wrong status");
+    assert_eq!(n, 0, "C ABI calls made {n} allocations or frees");
 }

@@ -40,8 +40,8 @@ macro_rules! ffi_boundary {
     };
 }
 
-/// Runs `body`; a panic becomes `fallback` (with `std`; without it panics are the host's panic
-/// handler's business).
+/// Runs `body`; a panic becomes `fallback` (with `std`; without it nothing can catch a panic, and
+/// the no_std build's own panic handler aborts: `abort.rs`).
 pub(crate) fn guard<T>(body: impl FnOnce() -> T, fallback: T) -> T {
     #[cfg(feature = "std")]
     {

@@ -16,6 +16,13 @@
 //!   `Result` into a status.
 //! - `ptr` (private): every cast of a pointer from C, behind typed helpers that check NULL,
 //!   alignment, length and overlap with the simulation's own storage.
+//! - `abort` (private, only without `std`): the panic handler of the firmware build.
+//!
+//! Features: `std` (default) catches panics at the boundary and provides `tapsim_mc_create` /
+//! `tapsim_mc_destroy`. Without it the crate is `#![no_std]` and allocation-free: the firmware
+//! build of `libtapsim.a` for hosts without an operating system or heap, built with
+//! `panic = "abort"` (`CARGO_PROFILE_RELEASE_PANIC=abort cargo build --release -p tapsim-capi
+//! --no-default-features`; `.ci/firmware.sh` builds, checks and links it).
 //!
 //! Rules kept at the boundary: a refused call changes nothing; outputs are written only on success;
 //! every buffer comes with its length; values that select behaviour arrive as integers and are
