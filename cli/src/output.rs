@@ -97,7 +97,7 @@ pub fn profiles(arm: &Arm) -> Vec<(u32, Vec<f64>)> {
 }
 
 /// FNV-1a 64 over the little-endian bits of the positions (x, y, z per particle, −0.0 as +0.0):
-/// ties summary.json to the final_<k>.xyz files (the state hash covers the whole state).
+/// ties summary.json to the `final_<k>.xyz` files (the state hash covers the whole state).
 pub fn positions_fnv1a64(positions: &[[f64; 3]]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for c in positions.iter().flatten() {
