@@ -12,12 +12,14 @@
  *    unknown values give TAPSIM_ERR_UNKNOWN_ENUM.
  *  - No panic or exception crosses into the caller. An internal panic (a bug) returns
  *    TAPSIM_ERR_PANIC and poisons that simulation: later calls return TAPSIM_ERR_POISONED.
+ *    (The firmware build, without std, cannot catch a panic: it aborts with a trap instruction.)
  *
  * Units: lengths in sphere diameters d, energies in m g d.
  *
  * Memory: tapsim_mc_init carves a simulation out of one caller buffer (size from
  * tapsim_mc_storage_size, alignment TAPSIM_STORAGE_ALIGN) and never allocates; tapsim_mc_create
  * allocates that buffer once and tapsim_mc_destroy frees it. Nothing allocates after creation.
+ * The firmware build of the library (no std, no heap) has no tapsim_mc_create/destroy.
  *
  * Threads: there is no global state. Any number of simulations may run at once, each on its own
  * thread; one simulation must be used by one thread at a time (calls on the same tapsim_mc from
