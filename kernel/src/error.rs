@@ -61,6 +61,24 @@ pub enum ConfigField {
     SlabMargin,
     ContactTolerance,
     ReferenceParticles,
+    // DMD (soft spheres, SI units)
+    Diameter,
+    Density,
+    Stiffness,
+    Restitution,
+    TangentialStiffness,
+    Friction,
+    FloorFriction,
+    PourFriction,
+    Damping,
+    TimeStep,
+    TapAmplitude,
+    TapDuration,
+    TapRest,
+    SettleEnergy,
+    SettleInterval,
+    MaxPourSteps,
+    ContactCapacity,
 }
 
 impl fmt::Display for Error {

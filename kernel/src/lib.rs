@@ -11,6 +11,8 @@
 //! - [`measure`]: bed height, bulk and global solids fraction, coordination, density profile —
 //!   one code for every engine.
 //! - [`mc`]: the hard-sphere Metropolis engine: pour, γ-lift and λ-dilation taps, settling.
+//! - [`dmd`]: the soft-sphere DMD engine: Walton–Braun and Mindlin-like contacts, a moving floor,
+//!   pour, half-sine taps and host-given floor paths.
 //!
 //! The kernel never allocates. A simulation lives over storage the host lends ([`Storage`]), whose
 //! size is a pure function of the configuration. Long operations are state machines advanced by a
@@ -20,6 +22,7 @@
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
 
+pub mod dmd;
 pub mod error;
 pub mod grid;
 pub mod mc;

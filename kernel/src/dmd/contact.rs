@@ -1,0 +1,249 @@
+//! The contact laws of PHYSICS.md §2 as pure functions of a contact's history, so each can be
+//! tested alone: Walton–Braun normal springs, the optional normal dashpot, and Walton's
+//! Mindlin-like tangential spring with turning points.
+//!
+//! Conventions: `n` is the unit normal from sphere i to its partner j (for the floor, j is the
+//! floor and `n = −ŷ`); the overlap α > 0 in contact; the tangential force `T` is the force *on i*
+//! (on j it is −T), built from the tangential displacement `Δs` of j's contact point relative to
+//! i's. The normal force magnitude N ≥ 0 pushes i along −n.
+
+/// History of one contact, kept while α > 0 and deleted when α ≤ 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct History {
+    /// Largest overlap α_max reached so far, in m.
+    pub alpha_max: f64,
+    /// Tangential force T on i, in N (a vector in the tangent plane).
+    pub force: [f64; 3],
+    /// Turning point T* along the current slip axis, in N.
+    pub turning: f64,
+    /// Normal force at the previous update (N_old), in N.
+    pub normal_old: f64,
+    /// Direction of the last slip along the axis: +1 increasing, −1 decreasing.
+    pub sign: f64,
+}
+
+impl History {
+    /// The history of a contact just created: no overlap yet, no tangential force, loading.
+    pub const FRESH: History = History {
+        alpha_max: 0.0,
+        force: [0.0; 3],
+        turning: 0.0,
+        normal_old: 0.0,
+        sign: 1.0,
+    };
+
+    /// Number of `f64` a history takes in storage.
+    pub const FLOATS: usize = 7;
+
+    /// The history stored in `a` (layout: α_max, T, T*, N_old, sign).
+    #[inline]
+    pub fn load(a: &[f64; 7]) -> History {
+        History {
+            alpha_max: a[0],
+            force: [a[1], a[2], a[3]],
+            turning: a[4],
+            normal_old: a[5],
+            sign: a[6],
+        }
+    }
+
+    /// The storage form of this history (see [`History::load`]).
+    #[inline]
+    pub fn store(&self) -> [f64; 7] {
+        [
+            self.alpha_max,
+            self.force[0],
+            self.force[1],
+            self.force[2],
+            self.turning,
+            self.normal_old,
+            self.sign,
+        ]
+    }
+}
+
+/// Walton–Braun normal force for overlap `alpha` (m), updating `alpha_max`:
+/// `α_max ← max(α_max, α)`, `α0 = plastic · α_max` with `plastic = 1 − K1/K2`,
+/// `F = max(0, min(K1 α, K2 (α − α0)))` (N). Loading runs along K1, unloading and reloading below
+/// α_max along K2 (lossless); the force ends at the residual overlap α0 = (1 − e²) α_max.
+#[inline]
+pub fn normal_force(k1: f64, k2: f64, plastic: f64, alpha: f64, alpha_max: &mut f64) -> f64 {
+    if alpha > *alpha_max {
+        *alpha_max = alpha;
+    }
+    let alpha0 = plastic * *alpha_max;
+    let f = (k1 * alpha).min(k2 * (alpha - alpha0));
+    f.max(0.0)
+}
+
+/// Elastic energy recoverable from the normal spring (J): `½ K2 (α − α0)²` above α0, else 0. On
+/// the loading line it is e² times the work done, the rest being what unloading will dissipate.
+#[inline]
+pub fn normal_energy(k2: f64, plastic: f64, alpha: f64, alpha_max: f64) -> f64 {
+    let x = alpha - plastic * alpha_max.max(alpha);
+    if x > 0.0 {
+        0.5 * k2 * x * x
+    } else {
+        0.0
+    }
+}
+
+/// Normal force with the optional dashpot: `max(0, F_el − η v_n)`, `v_n = (v_j − v_i)·n`
+/// (negative while approaching). With η = 0 this is `elastic` unchanged.
+#[inline]
+pub fn damped(elastic: f64, eta: f64, normal_velocity: f64) -> f64 {
+    if eta == 0.0 {
+        elastic
+    } else {
+        (elastic - eta * normal_velocity).max(0.0)
+    }
+}
+
+#[inline]
+fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline]
+fn norm(a: &[f64; 3]) -> f64 {
+    libm::sqrt(dot(a, a))
+}
+
+/// Walton's Mindlin-like tangential spring: one update of `h` for the tangential displacement
+/// `ds` (m, in the tangent plane of `n`), normal force `normal` (N), friction `mu` and initial
+/// stiffness `kt0` (N/m). `h.normal_old` becomes `normal`.
+///
+/// Along the slip axis (the direction of T; of `ds` when T = 0), with T* the turning point:
+/// increasing slip `K_T = K_T0 (1 − (T − T*)/(μN − T*))^(1/3)`, decreasing slip
+/// `K_T = K_T0 (1 − (T* − T)/(μN + T*))^(1/3)` (bases clamped to [0, 1]; a denominator ≤ 0 is
+/// full sliding, K_T = 0). Across the axis the stiffness is K_T0. Then |T| ≤ μN (sliding).
+///
+/// Order and corner cases (PHYSICS.md §2): T is first rotated into the current tangent plane
+/// keeping its magnitude; T* is scaled by N/N_old (left unchanged when N_old = 0); N = 0 forces
+/// T = 0; a reversal of the slip direction sets T* to the current T; when T passes through zero
+/// while unloading the axis flips, and T* and the stored slip sign are negated (so the crossing is
+/// not taken for a reversal).
+pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu: f64, kt0: f64) {
+    let t = &mut h.force;
+    // Rotate T into the tangent plane, keeping its magnitude.
+    let tn = dot(t, n);
+    if tn != 0.0 {
+        let mag = norm(t);
+        let p = [t[0] - tn * n[0], t[1] - tn * n[1], t[2] - tn * n[2]];
+        let pm = norm(&p);
+        *t = if pm > 0.0 {
+            let s = mag / pm;
+            [p[0] * s, p[1] * s, p[2] * s]
+        } else {
+            [0.0; 3]
+        };
+    }
+    if h.normal_old > 0.0 {
+        h.turning *= normal / h.normal_old;
+    }
+    h.normal_old = normal;
+    if normal <= 0.0 {
+        *t = [0.0; 3];
+        return;
+    }
+    let limit = mu * normal;
+    let tmag = norm(t);
+    let (mut axis, along) = if tmag > 0.0 {
+        let a = [t[0] / tmag, t[1] / tmag, t[2] / tmag];
+        (a, dot(ds, &a))
+    } else {
+        let s = norm(ds);
+        if s == 0.0 {
+            return;
+        }
+        ([ds[0] / s, ds[1] / s, ds[2] / s], s)
+    };
+    let across = [
+        ds[0] - along * axis[0],
+        ds[1] - along * axis[1],
+        ds[2] - along * axis[2],
+    ];
+    if along != 0.0 {
+        let dir = if along > 0.0 { 1.0 } else { -1.0 };
+        if dir != h.sign {
+            h.turning = tmag;
+            h.sign = dir;
+        }
+    }
+    let k = if along == 0.0 {
+        0.0
+    } else if h.sign > 0.0 {
+        stiffness(kt0, tmag - h.turning, limit - h.turning)
+    } else {
+        stiffness(kt0, h.turning - tmag, limit + h.turning)
+    };
+    let mut scalar = tmag + k * along;
+    if scalar < 0.0 {
+        // Through zero while unloading: the same physical slip now loads along −axis.
+        axis = [-axis[0], -axis[1], -axis[2]];
+        scalar = -scalar;
+        h.turning = -h.turning;
+        h.sign = -h.sign;
+    }
+    *t = [
+        scalar * axis[0] + kt0 * across[0],
+        scalar * axis[1] + kt0 * across[1],
+        scalar * axis[2] + kt0 * across[2],
+    ];
+    let m = norm(t);
+    if m > limit {
+        let s = limit / m;
+        *t = [t[0] * s, t[1] * s, t[2] * s];
+    }
+}
+
+/// `K_T0 (1 − travelled/room)^(1/3)`, base clamped to [0, 1]; `room ≤ 0` is full sliding.
+#[inline]
+fn stiffness(kt0: f64, travelled: f64, room: f64) -> f64 {
+    if room <= 0.0 {
+        return 0.0;
+    }
+    let base = (1.0 - travelled / room).clamp(0.0, 1.0);
+    kt0 * libm::cbrt(base)
+}
+
+/// Elastic energy of the tangential spring, `|T|²/(2 K_T0)` (J): exact for the linear part of the
+/// law, an estimate once K_T has softened.
+#[inline]
+pub fn tangential_energy(h: &History, kt0: f64) -> f64 {
+    if kt0 > 0.0 {
+        dot(&h.force, &h.force) / (2.0 * kt0)
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loading_then_unloading_ends_at_residual_overlap() {
+        let (k1, e) = (1000.0, 0.8);
+        let k2 = k1 / (e * e);
+        let plastic = 1.0 - k1 / k2;
+        let mut amax = 0.0;
+        assert_eq!(normal_force(k1, k2, plastic, 0.01, &mut amax), 10.0);
+        assert_eq!(amax, 0.01);
+        let residual = (1.0 - e * e) * 0.01;
+        assert_eq!(normal_force(k1, k2, plastic, residual, &mut amax), 0.0);
+        let f = normal_force(k1, k2, plastic, 0.005, &mut amax);
+        assert!((f - k2 * (0.005 - residual)).abs() < 1e-12, "{f}");
+    }
+
+    #[test]
+    fn zero_normal_force_zeroes_tangential() {
+        let mut h = History::FRESH;
+        h.force = [0.5, 0.0, 0.0];
+        h.normal_old = 2.0;
+        h.turning = 0.3;
+        tangential(&mut h, &[0.0, 1.0, 0.0], &[1e-6, 0.0, 0.0], 0.0, 0.5, 100.0);
+        assert_eq!(h.force, [0.0; 3]);
+        assert_eq!(h.turning, 0.0);
+    }
+}

@@ -1,0 +1,381 @@
+//! One time step: velocity Verlet with contact detection and the contact laws.
+//!
+//! A step from t_n to t_{n+1}:
+//! 1. half kick and drift into scratch: `v½ = v + ½ a Δt`, `x' = x + v½ Δt` (x and z wrapped);
+//! 2. rebuild the cell list on x' and *plan* the contacts: for each i, its surviving contacts
+//!    (old slot order) then the new ones (cell order), partners j > i only. A plan that needs more
+//!    than the capacity refuses the step: nothing of the state has changed yet;
+//! 3. commit x', then evaluate the forces in the fixed order (particle i, its planned contacts,
+//!    then its floor contact), updating each contact's history in place; the slip of a step is
+//!    `Δs = v_rel(t_{n+½}) Δt`, exactly the relative displacement of the contact points;
+//! 4. second half kick `v = v½ + ½ a' Δt`, and the same for ω.
+//!
+//! Each pair's history is stored once, in the slots of its lower index. Every distance goes
+//! through one function ([`separation`]), so the plan and the force pass agree to the bit.
+
+use super::contact::{self, History};
+use crate::grid::NeighbourGrid;
+use crate::{Error, World};
+
+/// Marks a planned contact that is new (no slot to take the history from).
+pub(crate) const NEW: u32 = u32::MAX;
+
+/// Particle arrays: the state (x, v, ω, F, torque at t_n) and scratch for the step.
+#[derive(Debug)]
+pub(crate) struct Bodies<'a> {
+    pub pos: &'a mut [[f64; 3]],
+    pub vel: &'a mut [[f64; 3]],
+    pub omega: &'a mut [[f64; 3]],
+    pub force: &'a mut [[f64; 3]],
+    pub torque: &'a mut [[f64; 3]],
+    /// Scratch: the drifted positions, or positions being imported.
+    pub next: &'a mut [[f64; 3]],
+    /// Scratch: half-step velocities.
+    pub half_v: &'a mut [[f64; 3]],
+    /// Scratch: half-step angular velocities.
+    pub half_w: &'a mut [[f64; 3]],
+}
+
+/// Contact history in fixed per-particle slots, and the plan of the step in progress.
+#[derive(Debug)]
+pub(crate) struct Contacts<'a> {
+    pub capacity: usize,
+    /// Contacts in use per particle (slots `i·capacity ..`).
+    pub count: &'a mut [u32],
+    pub partner: &'a mut [u32],
+    pub history: &'a mut [[f64; 7]],
+    /// 1 while particle i touches the floor (its floor history is valid).
+    pub floor_on: &'a mut [u32],
+    pub floor: &'a mut [[f64; 7]],
+    pub plan_count: &'a mut [u32],
+    pub plan_partner: &'a mut [u32],
+    pub plan_from: &'a mut [u32],
+}
+
+/// The constants of the contact laws for one step.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Law {
+    pub world: World,
+    pub k1: f64,
+    pub k2: f64,
+    pub plastic: f64,
+    pub kt0: f64,
+    pub mu: f64,
+    pub mu_floor: f64,
+    pub eta_pair: f64,
+    pub eta_floor: f64,
+}
+
+/// Mass properties and gravity.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Inertia {
+    pub mass: f64,
+    pub inertia: f64,
+    pub gravity: f64,
+}
+
+/// The floor plane at one instant: height (m) and vertical velocity (m/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Floor {
+    /// Height y_f of the floor plane, in m.
+    pub height: f64,
+    /// Vertical velocity ẏ_f, in m/s.
+    pub velocity: f64,
+}
+
+/// Minimum-image vector from `a` to `b` (both inside the box).
+#[inline]
+pub(crate) fn separation(w: &World, a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [
+        World::min_image(b[0] - a[0], w.lx),
+        b[1] - a[1],
+        World::min_image(b[2] - a[2], w.lz),
+    ]
+}
+
+/// Overlap `d − |r_j − r_i|` if the spheres may touch, else −1 (the sqrt is skipped far away; the
+/// padding makes the cut-off exact).
+#[inline]
+pub(crate) fn overlap(w: &World, a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    let s = separation(w, a, b);
+    let r2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
+    let d = w.diameter;
+    if r2 < d * d * (1.0 + 1e-9) {
+        d - libm::sqrt(r2)
+    } else {
+        -1.0
+    }
+}
+
+/// Plans the contacts at positions `pos` (the grid built from them). With `fresh` every old
+/// contact is ignored (an import). Changes only the plan.
+///
+/// # Errors
+/// [`Error::Capacity`] if a particle would need more than `capacity` contacts.
+pub(crate) fn plan(
+    w: &World,
+    pos: &[[f64; 3]],
+    grid: &NeighbourGrid<'_>,
+    c: &mut Contacts<'_>,
+    fresh: bool,
+) -> Result<(), Error> {
+    let cap = c.capacity;
+    for i in 0..pos.len() {
+        let base = i * cap;
+        let old = if fresh { 0 } else { c.count[i] as usize };
+        let mut k = 0usize;
+        let p = pos[i];
+        for s in 0..old {
+            let j = c.partner[base + s];
+            if overlap(w, &p, &pos[j as usize]) > 0.0 {
+                c.plan_partner[base + k] = j;
+                c.plan_from[base + k] = s as u32;
+                k += 1;
+            }
+        }
+        let olds = &c.partner[base..base + old];
+        let (plan_partner, plan_from) = (&mut *c.plan_partner, &mut *c.plan_from);
+        let overflow = grid.dims().for_each_neighbour(&p, |nb| {
+            for &j in grid.cell(nb.cell) {
+                if (j as usize) <= i || overlap(w, &p, &pos[j as usize]) <= 0.0 {
+                    continue;
+                }
+                if olds.contains(&j) {
+                    continue;
+                }
+                if k == cap {
+                    return true;
+                }
+                plan_partner[base + k] = j;
+                plan_from[base + k] = NEW;
+                k += 1;
+            }
+            false
+        });
+        if overflow {
+            return Err(Error::Capacity);
+        }
+        c.plan_count[i] = k as u32;
+    }
+    Ok(())
+}
+
+#[inline]
+fn cross(a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[inline]
+fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Tangential part of `v` for the unit normal `n`.
+#[inline]
+fn tangent(v: &[f64; 3], n: &[f64; 3]) -> [f64; 3] {
+    let vn = dot(v, n);
+    [v[0] - vn * n[0], v[1] - vn * n[1], v[2] - vn * n[2]]
+}
+
+/// Forces and torques at `pos` from the planned contacts, with the slip `v_rel · slip_dt` from
+/// the velocities `vel`, `omega`; updates and compacts the contact slots. Cannot fail.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn forces(
+    law: &Law,
+    pos: &[[f64; 3]],
+    vel: &[[f64; 3]],
+    omega: &[[f64; 3]],
+    force: &mut [[f64; 3]],
+    torque: &mut [[f64; 3]],
+    c: &mut Contacts<'_>,
+    floor: Floor,
+    slip_dt: f64,
+) {
+    force.fill([0.0; 3]);
+    torque.fill([0.0; 3]);
+    let w = &law.world;
+    let r = w.radius();
+    let cap = c.capacity;
+    for i in 0..pos.len() {
+        let base = i * cap;
+        let planned = c.plan_count[i] as usize;
+        for k in 0..planned {
+            let j = c.plan_partner[base + k] as usize;
+            let from = c.plan_from[base + k];
+            // Survivors are planned in slot order, so `from ≥ k`: the copy never overwrites a
+            // history still to be read.
+            let mut h = if from == NEW {
+                History::FRESH
+            } else {
+                History::load(&c.history[base + from as usize])
+            };
+            let s = separation(w, &pos[i], &pos[j]);
+            let dist = libm::sqrt(dot(&s, &s));
+            let alpha = w.diameter - dist;
+            let n = if dist > 0.0 {
+                [s[0] / dist, s[1] / dist, s[2] / dist]
+            } else {
+                [0.0, 1.0, 0.0]
+            };
+            let elastic =
+                contact::normal_force(law.k1, law.k2, law.plastic, alpha, &mut h.alpha_max);
+            let (vi, vj) = (&vel[i], &vel[j]);
+            let spin = {
+                let o = [
+                    omega[i][0] + omega[j][0],
+                    omega[i][1] + omega[j][1],
+                    omega[i][2] + omega[j][2],
+                ];
+                cross(&o, &n)
+            };
+            let rel = [
+                vj[0] - vi[0] - r * spin[0],
+                vj[1] - vi[1] - r * spin[1],
+                vj[2] - vi[2] - r * spin[2],
+            ];
+            let normal = contact::damped(
+                elastic,
+                law.eta_pair,
+                dot(&[vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]], &n),
+            );
+            let vt = tangent(&rel, &n);
+            let ds = [vt[0] * slip_dt, vt[1] * slip_dt, vt[2] * slip_dt];
+            contact::tangential(&mut h, &n, &ds, normal, law.mu, law.kt0);
+            let t = h.force;
+            let f = [
+                t[0] - normal * n[0],
+                t[1] - normal * n[1],
+                t[2] - normal * n[2],
+            ];
+            let rn = [r * n[0], r * n[1], r * n[2]];
+            let tq = cross(&rn, &t);
+            for a in 0..3 {
+                force[i][a] += f[a];
+                force[j][a] -= f[a];
+                torque[i][a] += tq[a];
+                torque[j][a] += tq[a];
+            }
+            c.history[base + k] = h.store();
+            c.partner[base + k] = j as u32;
+        }
+        c.count[i] = planned as u32;
+
+        // The floor: a sphere of infinite mass and radius below i, n = −ŷ.
+        let alpha = r - (pos[i][1] - floor.height);
+        if alpha > 0.0 {
+            let mut h = if c.floor_on[i] == 1 {
+                History::load(&c.floor[i])
+            } else {
+                History::FRESH
+            };
+            let n = [0.0, -1.0, 0.0];
+            let elastic =
+                contact::normal_force(law.k1, law.k2, law.plastic, alpha, &mut h.alpha_max);
+            let vi = &vel[i];
+            let spin = cross(&omega[i], &n);
+            let rel = [
+                -vi[0] - r * spin[0],
+                floor.velocity - vi[1] - r * spin[1],
+                -vi[2] - r * spin[2],
+            ];
+            let normal = contact::damped(elastic, law.eta_floor, vi[1] - floor.velocity);
+            let ds = [rel[0] * slip_dt, 0.0, rel[2] * slip_dt];
+            contact::tangential(&mut h, &n, &ds, normal, law.mu_floor, law.kt0);
+            let t = h.force;
+            let tq = cross(&[0.0, -r, 0.0], &t);
+            force[i][0] += t[0];
+            force[i][1] += t[1] + normal;
+            force[i][2] += t[2];
+            for a in 0..3 {
+                torque[i][a] += tq[a];
+            }
+            c.floor[i] = h.store();
+            c.floor_on[i] = 1;
+        } else {
+            c.floor_on[i] = 0;
+        }
+    }
+}
+
+/// One velocity-Verlet step to the floor state `floor` at t_{n+1}.
+///
+/// # Errors
+/// [`Error::Capacity`] if the contacts at t_{n+1} would overflow a particle's slots; the state is
+/// then exactly as before the call (only scratch was written).
+pub(crate) fn step(
+    b: &mut Bodies<'_>,
+    c: &mut Contacts<'_>,
+    grid: &mut NeighbourGrid<'_>,
+    law: &Law,
+    m: &Inertia,
+    floor: Floor,
+    dt: f64,
+) -> Result<(), Error> {
+    let h = 0.5 * dt;
+    let (hm, hi) = (h / m.mass, h / m.inertia);
+    let hg = h * m.gravity;
+    let w = &law.world;
+    for i in 0..b.pos.len() {
+        let (v, f) = (&b.vel[i], &b.force[i]);
+        let vh = [v[0] + f[0] * hm, v[1] + f[1] * hm - hg, v[2] + f[2] * hm];
+        let (o, t) = (&b.omega[i], &b.torque[i]);
+        b.half_w[i] = [o[0] + t[0] * hi, o[1] + t[1] * hi, o[2] + t[2] * hi];
+        let p = &b.pos[i];
+        b.next[i] = [
+            World::wrap(p[0] + vh[0] * dt, w.lx),
+            p[1] + vh[1] * dt,
+            World::wrap(p[2] + vh[2] * dt, w.lz),
+        ];
+        b.half_v[i] = vh;
+    }
+    grid.build(b.next)?;
+    plan(w, b.next, grid, c, false)?;
+    core::mem::swap(&mut b.pos, &mut b.next);
+    forces(
+        law, b.pos, b.half_v, b.half_w, b.force, b.torque, c, floor, dt,
+    );
+    for i in 0..b.pos.len() {
+        let (v, f) = (&b.half_v[i], &b.force[i]);
+        b.vel[i] = [v[0] + f[0] * hm, v[1] + f[1] * hm - hg, v[2] + f[2] * hm];
+        let (o, t) = (&b.half_w[i], &b.torque[i]);
+        b.omega[i] = [o[0] + t[0] * hi, o[1] + t[1] * hi, o[2] + t[2] * hi];
+    }
+    Ok(())
+}
+
+/// Velocities and angular velocities to import.
+pub(crate) type Velocities<'v> = (&'v [[f64; 3]], &'v [[f64; 3]]);
+
+/// Imports the positions in `b.next` and the velocities (v, ω), zero if `None` (validated by the
+/// caller):
+/// all contact history is dropped, contacts are created fresh (α_max = α, T = 0) and the forces
+/// evaluated without slip.
+///
+/// # Errors
+/// [`Error::Capacity`] if the contacts would overflow; nothing changes then.
+pub(crate) fn import(
+    b: &mut Bodies<'_>,
+    c: &mut Contacts<'_>,
+    grid: &mut NeighbourGrid<'_>,
+    law: &Law,
+    floor: Floor,
+    velocities: Option<Velocities<'_>>,
+) -> Result<(), Error> {
+    grid.build(b.next)?;
+    plan(&law.world, b.next, grid, c, true)?;
+    core::mem::swap(&mut b.pos, &mut b.next);
+    if let Some((vel, omega)) = velocities {
+        b.vel.copy_from_slice(vel);
+        b.omega.copy_from_slice(omega);
+    } else {
+        b.vel.fill([0.0; 3]);
+        b.omega.fill([0.0; 3]);
+    }
+    c.floor_on.fill(0);
+    forces(law, b.pos, b.vel, b.omega, b.force, b.torque, c, floor, 0.0);
+    Ok(())
+}
