@@ -3,8 +3,9 @@
 //! A step from t_n to t_{n+1}:
 //! 1. half kick and drift into scratch: `v½ = v + ½ a Δt`, `x' = x + v½ Δt` (x and z wrapped);
 //! 2. rebuild the cell list on x' and *plan* the contacts: for each i, its surviving contacts
-//!    (old slot order) then the new ones (cell order), partners j > i only. A plan that needs more
-//!    than the capacity refuses the step: nothing of the state has changed yet;
+//!    (old slot order), then the new ones from a half-shell sweep of the cells (cell order), each
+//!    pair at its lower index. A plan that needs more than the capacity refuses the step: nothing
+//!    of the state has changed yet;
 //! 3. commit x', then evaluate the forces in the fixed order (particle i, its planned contacts,
 //!    then its floor contact), updating each contact's history in place; the slip of a step is
 //!    `Δs = v_rel(t_{n+½}) Δt`, exactly the relative displacement of the contact points;
@@ -107,8 +108,93 @@ pub(crate) fn overlap(w: &World, a: &[f64; 3], b: &[f64; 3]) -> f64 {
     }
 }
 
+/// The 13 cells "after" a cell (the other 13 of its 26 neighbours are the mirror images): every
+/// pair of neighbouring cells is visited once, from the first of the two.
+const FORWARD: [(i32, i32, i32); 13] = [
+    (1, 0, 0),
+    (-1, 0, 1),
+    (0, 0, 1),
+    (1, 0, 1),
+    (-1, 1, -1),
+    (0, 1, -1),
+    (1, 1, -1),
+    (-1, 1, 0),
+    (0, 1, 0),
+    (1, 1, 0),
+    (-1, 1, 1),
+    (0, 1, 1),
+    (1, 1, 1),
+];
+
+/// Periodic neighbour `i + d` on a side of `n` cells and length `l`, with the shift that makes
+/// plain differences minimum-image.
+#[inline]
+fn wrap_cell(i: u32, d: i32, n: u32, l: f64) -> (u32, f64) {
+    let j = i as i64 + d as i64;
+    if j < 0 {
+        (n - 1, -l)
+    } else if j >= n as i64 {
+        (0, l)
+    } else {
+        (j as u32, 0.0)
+    }
+}
+
+/// What the half-shell sweep of [`plan`] needs to judge a candidate pair.
+struct Sweep<'p> {
+    w: &'p World,
+    pos: &'p [[f64; 3]],
+    /// Squared cut-off of the cheap test, slightly above d².
+    loose: f64,
+    fresh: bool,
+}
+
+impl Sweep<'_> {
+    /// Plans the pair (a, b) if it overlaps and is not a survivor. `sx`, `sz` shift b to the
+    /// image next to a. A loose cut-off comes first (shifted differences differ from
+    /// minimum-image ones by rounding only); the decision itself is always [`overlap`], the same
+    /// function as the force pass.
+    #[inline(always)]
+    fn consider(
+        &self,
+        c: &mut Contacts<'_>,
+        a: u32,
+        b: u32,
+        sx: f64,
+        sz: f64,
+    ) -> Result<(), Error> {
+        let (p, q) = (&self.pos[a as usize], &self.pos[b as usize]);
+        let (dx, dy, dz) = (q[0] + sx - p[0], q[1] - p[1], q[2] + sz - p[2]);
+        if dx * dx + dy * dy + dz * dz >= self.loose || overlap(self.w, p, q) <= 0.0 {
+            return Ok(());
+        }
+        let cap = c.capacity;
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        let base = lo as usize * cap;
+        let old = if self.fresh {
+            0
+        } else {
+            c.count[lo as usize] as usize
+        };
+        if c.partner[base..base + old].contains(&hi) {
+            return Ok(()); // a survivor, planned already
+        }
+        let k = c.plan_count[lo as usize] as usize;
+        if k == cap {
+            return Err(Error::Capacity);
+        }
+        c.plan_partner[base + k] = hi;
+        c.plan_from[base + k] = NEW;
+        c.plan_count[lo as usize] = k as u32 + 1;
+        Ok(())
+    }
+}
+
 /// Plans the contacts at positions `pos` (the grid built from them). With `fresh` every old
 /// contact is ignored (an import). Changes only the plan.
+///
+/// Survivors first, in slot order, for every particle; then a half-shell sweep over the cells
+/// appends each new pair (in cell order) to the plan of its lower index.
 ///
 /// # Errors
 /// [`Error::Capacity`] if a particle would need more than `capacity` contacts.
@@ -133,29 +219,44 @@ pub(crate) fn plan(
                 k += 1;
             }
         }
-        let olds = &c.partner[base..base + old];
-        let (plan_partner, plan_from) = (&mut *c.plan_partner, &mut *c.plan_from);
-        let overflow = grid.dims().for_each_neighbour(&p, |nb| {
-            for &j in grid.cell(nb.cell) {
-                if (j as usize) <= i || overlap(w, &p, &pos[j as usize]) <= 0.0 {
-                    continue;
-                }
-                if olds.contains(&j) {
-                    continue;
-                }
-                if k == cap {
-                    return true;
-                }
-                plan_partner[base + k] = j;
-                plan_from[base + k] = NEW;
-                k += 1;
-            }
-            false
-        });
-        if overflow {
-            return Err(Error::Capacity);
-        }
         c.plan_count[i] = k as u32;
+    }
+    let loose = w.diameter * w.diameter * (1.0 + 1e-6);
+    let sweep = Sweep {
+        w,
+        pos,
+        loose,
+        fresh,
+    };
+    let dims = grid.dims();
+    for iy in 0..dims.ny {
+        for iz in 0..dims.nz {
+            for ix in 0..dims.nx {
+                let own = grid.cell(dims.index(ix, iy, iz));
+                if own.is_empty() {
+                    continue;
+                }
+                for (k, &a) in own.iter().enumerate() {
+                    for &b in &own[k + 1..] {
+                        sweep.consider(c, a, b, 0.0, 0.0)?;
+                    }
+                }
+                for &(ox, oy, oz) in &FORWARD {
+                    let jy = iy + oy as u32;
+                    if jy >= dims.ny {
+                        continue;
+                    }
+                    let (jx, sx) = wrap_cell(ix, ox, dims.nx, w.lx);
+                    let (jz, sz) = wrap_cell(iz, oz, dims.nz, w.lz);
+                    let other = grid.cell(dims.index(jx, jy, jz));
+                    for &a in own {
+                        for &b in other {
+                            sweep.consider(c, a, b, sx, sz)?;
+                        }
+                    }
+                }
+            }
+        }
     }
     Ok(())
 }
