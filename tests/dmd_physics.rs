@@ -266,8 +266,8 @@ fn floor_follows_half_sine_and_tap_timing() {
     let tap = HalfSine::PAPER;
     let config = DmdConfig {
         particles: 1,
-        box_x: 3.0,
-        box_z: 3.0,
+        box_x: 4.0,
+        box_z: 4.0,
         ..DmdConfig::default()
     };
     let mut sim = new_dmd(&config);
@@ -299,6 +299,12 @@ fn floor_follows_half_sine_and_tap_timing() {
     // Only the last step (set to exactly 0) may differ from the formula, by a sin(π·ε) ≲ 1e-16 a.
     assert!(worst < 1e-15, "floor path deviates by {worst:.3e} m");
     assert!((tap.gamma(config.gravity) - 2.03).abs() < 0.005);
+    let from_gamma = HalfSine::from_gamma(2.03, tap.duration, tap.rest, config.gravity);
+    // a = Γ g (τ/π)² = 8.968 mm for Γ = 2.03 (a/d = 0.350).
+    assert!(
+        (from_gamma.amplitude - 8.968e-3).abs() < 1e-6,
+        "{from_gamma:?}"
+    );
 
     // 1000 taps end at t = 1000 · round((τ + t_r)/Δt) · Δt, within 1000 Δt/2 of 366.7 s.
     for _ in 2..1000 {

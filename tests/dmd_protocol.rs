@@ -81,6 +81,29 @@ fn slicing_a_run_gives_the_same_bits() {
 }
 
 #[test]
+fn verlet_lists_give_the_same_bits_as_a_cell_sweep_every_step() {
+    // New contacts are ordered by partner index, so how they were found cannot matter.
+    let sweep = DmdConfig {
+        skin: 0.0,
+        ..small()
+    };
+    let listed = DmdConfig {
+        skin: 0.3,
+        ..small()
+    };
+    let mut a = new_dmd(&sweep);
+    let mut b = new_dmd(&listed);
+    a.pour().unwrap();
+    b.pour().unwrap();
+    assert_eq!(bits(&a), bits(&b));
+    a.begin_tap().unwrap();
+    b.begin_tap().unwrap();
+    a.advance(12_000).unwrap();
+    b.advance(12_000).unwrap();
+    assert_eq!(bits(&a), bits(&b));
+}
+
+#[test]
 fn host_path_replaying_the_half_sine_equals_the_tap() {
     let config = small();
     let mut tapped = new_dmd(&config);
@@ -258,6 +281,9 @@ fn every_field_is_validated() {
         (F::PourAttempts, Box::new(|c| c.pour_attempts = 0)),
         (F::ContactCapacity, Box::new(|c| c.contact_capacity = 0)),
         (F::ContactCapacity, Box::new(|c| c.contact_capacity = 65)),
+        (F::Skin, Box::new(|c| c.skin = -0.1)),
+        (F::Skin, Box::new(|c| c.skin = 1.5)),
+        (F::NeighbourCapacity, Box::new(|c| c.neighbour_capacity = 0)),
         (F::GridHeight, Box::new(|c| c.grid_height = -1.0)),
         (F::SlabMargin, Box::new(|c| c.measure.slab_margin = -1.0)),
         (

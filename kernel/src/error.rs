@@ -79,6 +79,8 @@ pub enum ConfigField {
     SettleInterval,
     MaxPourSteps,
     ContactCapacity,
+    Skin,
+    NeighbourCapacity,
 }
 
 impl fmt::Display for Error {

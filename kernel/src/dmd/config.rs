@@ -84,7 +84,7 @@ impl HalfSine {
 pub struct DmdConfig {
     /// Number of spheres N. Default 3456. Range 1..=2²⁴.
     pub particles: u32,
-    /// Periodic box side along x, in units of d. Default 12; at least 3 (cell list).
+    /// Periodic box side along x, in units of d. Default 12; at least 3 (1 + skin) (cell list).
     pub box_x: f64,
     /// Periodic box side along z, in units of d. Default 12.
     pub box_z: f64,
@@ -130,6 +130,13 @@ pub struct DmdConfig {
     /// Contact slots per particle (pairs are stored once, at the lower index), 1..=64. Default 16.
     /// A step that would need more is refused with [`Error::Capacity`].
     pub contact_capacity: u32,
+    /// Verlet skin, in d, in [0, 1]. With a skin > 0 each sphere keeps a list of the partners
+    /// within d + skin, rebuilt only once some sphere has moved skin/2; 0 = search the cells every
+    /// step. Results do not depend on it (new contacts are ordered by partner index). Default 0.1.
+    pub skin: f64,
+    /// Neighbour-list entries per particle (partners of higher index within d + skin), 1..=1024.
+    /// Default 32. A rebuild that needs more is refused with [`Error::Capacity`].
+    pub neighbour_capacity: u32,
     /// Height covered by the cell grid, in d; 0 = automatic (the pour's placement height plus
     /// 2 d). Particles above it still work (the top layer is open), only slower.
     pub grid_height: f64,
@@ -166,6 +173,8 @@ impl Default for DmdConfig {
             pour_fraction: 0.25,
             pour_attempts: 1000,
             contact_capacity: 16,
+            skin: 0.1,
+            neighbour_capacity: 32,
             grid_height: 0.0,
             measure: MeasureConfig {
                 slab_margin: 2.0,
@@ -197,6 +206,9 @@ pub(crate) struct Derived {
     pub measure_grid: GridDims,
     pub columns: usize,
     pub capacity: usize,
+    /// Verlet skin in m, and neighbour-list entries per particle.
+    pub skin: f64,
+    pub neighbour_capacity: usize,
     pub pour_height: f64,
     pub grid_height: f64,
     /// m g d, the energy unit of the settle threshold, in J.
@@ -265,6 +277,14 @@ impl DmdConfig {
             F::ContactCapacity,
         )?;
         check(
+            self.skin.is_finite() && (0.0..=1.0).contains(&self.skin),
+            F::Skin,
+        )?;
+        check(
+            (1..=1024).contains(&self.neighbour_capacity),
+            F::NeighbourCapacity,
+        )?;
+        check(
             self.grid_height.is_finite() && self.grid_height >= 0.0 && self.grid_height <= 1e5,
             F::GridHeight,
         )?;
@@ -306,7 +326,7 @@ impl DmdConfig {
         } else {
             pour_height + 2.0 * d
         };
-        let cells = GridDims::new(&world, d, grid_height)?;
+        let cells = GridDims::new(&world, d * (1.0 + self.skin), grid_height)?;
         let measure_grid = GridDims::new(
             &world,
             d * (1.0 + self.measure.contact_tolerance),
@@ -332,6 +352,8 @@ impl DmdConfig {
             measure_grid,
             columns: cx * cz,
             capacity: self.contact_capacity as usize,
+            skin: self.skin * d,
+            neighbour_capacity: self.neighbour_capacity as usize,
             pour_height,
             grid_height,
             energy_unit: mass * self.gravity * d,
@@ -344,11 +366,11 @@ impl Derived {
     pub(crate) fn storage(&self, n: usize) -> StorageSize {
         let slots = n * self.capacity;
         StorageSize {
-            // 5 state vectors (x, v, ω, F, torque) + 3 scratch (next x, v½, ω½), pair and floor
-            // histories, column scratch.
-            floats: 8 * 3 * n + History::FLOATS * (slots + n) + self.columns,
+            // 5 state vectors (x, v, ω, F, torque) + 4 scratch (next x, v½, ω½, list reference
+            // positions), pair and floor histories, column scratch.
+            floats: 9 * 3 * n + History::FLOATS * (slots + n) + self.columns,
             // slot counts, partners, floor flags; the plan (counts, partners, sources); both
-            // grids; the placement cell list (heads, links).
+            // grids; the placement cell list (heads, links); the neighbour list (counts, entries).
             words: n
                 + slots
                 + n
@@ -357,7 +379,9 @@ impl Derived {
                 + NeighbourGrid::words(&self.cells, n)
                 + NeighbourGrid::words(&self.measure_grid, n)
                 + self.cells.cells()
-                + n,
+                + n
+                + n
+                + n * self.neighbour_capacity,
         }
     }
 }

@@ -11,6 +11,10 @@
 //!    `Δs = v_rel(t_{n+½}) Δt`, exactly the relative displacement of the contact points;
 //! 4. second half kick `v = v½ + ½ a' Δt`, and the same for ω.
 //!
+//! With a Verlet skin the sweep of step 2 reads per-particle neighbour lists instead, rebuilt
+//! only when some sphere has moved half a skin; new contacts are sorted by partner index either
+//! way, so both give the same bits.
+//!
 //! Each pair's history is stored once, in the slots of its lower index. Every distance goes
 //! through one function ([`separation`]), so the plan and the force pass agree to the bit.
 
@@ -228,6 +232,31 @@ pub(crate) fn plan(
         loose,
         fresh,
     };
+    half_shell(w, grid, |a, b, sx, sz| sweep.consider(c, a, b, sx, sz))?;
+    order_new(c, pos.len());
+    Ok(())
+}
+
+/// Sorts each particle's new planned contacts by partner index, so the order of the contacts
+/// (hence of the force sums) never depends on how they were found.
+fn order_new(c: &mut Contacts<'_>, n: usize) {
+    let cap = c.capacity;
+    for i in 0..n {
+        let base = i * cap;
+        let k = c.plan_count[i] as usize;
+        let from = &c.plan_from[base..base + k];
+        let first_new = from.iter().position(|&f| f == NEW).unwrap_or(k);
+        c.plan_partner[base + first_new..base + k].sort_unstable();
+    }
+}
+
+/// Calls `f(a, b, shift_x, shift_z)` once for every pair of points in the same or neighbouring
+/// cells (a half-shell sweep in cell order); the shifts move b to the image next to a.
+fn half_shell(
+    w: &World,
+    grid: &NeighbourGrid<'_>,
+    mut f: impl FnMut(u32, u32, f64, f64) -> Result<(), Error>,
+) -> Result<(), Error> {
     let dims = grid.dims();
     for iy in 0..dims.ny {
         for iz in 0..dims.nz {
@@ -238,7 +267,7 @@ pub(crate) fn plan(
                 }
                 for (k, &a) in own.iter().enumerate() {
                     for &b in &own[k + 1..] {
-                        sweep.consider(c, a, b, 0.0, 0.0)?;
+                        f(a, b, 0.0, 0.0)?;
                     }
                 }
                 for &(ox, oy, oz) in &FORWARD {
@@ -251,12 +280,120 @@ pub(crate) fn plan(
                     let other = grid.cell(dims.index(jx, jy, jz));
                     for &a in own {
                         for &b in other {
-                            sweep.consider(c, a, b, sx, sz)?;
+                            f(a, b, sx, sz)?;
                         }
                     }
                 }
             }
         }
+    }
+    Ok(())
+}
+
+/// Verlet neighbour lists: for each particle, its partners of higher index within d + skin of
+/// it when the lists were built. Scratch: results never depend on when they were built.
+#[derive(Debug)]
+pub(crate) struct Neighbours<'a> {
+    /// Skin in m (> 0 when lists are used).
+    pub skin: f64,
+    pub capacity: usize,
+    pub count: &'a mut [u32],
+    pub list: &'a mut [u32],
+    /// Positions at the last build.
+    pub reference: &'a mut [[f64; 3]],
+    /// Whether the lists match the current bed (false after an import or a refused build).
+    pub valid: bool,
+}
+
+impl Neighbours<'_> {
+    /// Whether some point of `pos` has moved skin/2 or more since the lists were built (a pair
+    /// may then have closed in by a full skin). A small margin keeps rounding on the safe side.
+    fn stale(&self, w: &World, pos: &[[f64; 3]]) -> bool {
+        if !self.valid {
+            return true;
+        }
+        let limit = 0.25 * self.skin * self.skin * (1.0 - 1e-6);
+        pos.iter().zip(self.reference.iter()).any(|(p, q)| {
+            let s = separation(w, q, p);
+            s[0] * s[0] + s[1] * s[1] + s[2] * s[2] >= limit
+        })
+    }
+
+    /// Rebuilds the lists from `pos` (the grid built from them, cells ≥ d + skin).
+    ///
+    /// # Errors
+    /// [`Error::Capacity`] if a particle has more partners within d + skin than the capacity (the
+    /// lists are then marked invalid).
+    fn build(
+        &mut self,
+        w: &World,
+        pos: &[[f64; 3]],
+        grid: &NeighbourGrid<'_>,
+    ) -> Result<(), Error> {
+        self.valid = false;
+        self.count.fill(0);
+        let reach = w.diameter + self.skin;
+        let cut = reach * reach * (1.0 + 1e-9);
+        let cap = self.capacity;
+        let (count, list) = (&mut *self.count, &mut *self.list);
+        half_shell(w, grid, |a, b, sx, sz| {
+            let (p, q) = (&pos[a as usize], &pos[b as usize]);
+            let (dx, dy, dz) = (q[0] + sx - p[0], q[1] - p[1], q[2] + sz - p[2]);
+            if dx * dx + dy * dy + dz * dz >= cut {
+                return Ok(());
+            }
+            let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+            let k = count[lo as usize] as usize;
+            if k == cap {
+                return Err(Error::Capacity);
+            }
+            list[lo as usize * cap + k] = hi;
+            count[lo as usize] = k as u32 + 1;
+            Ok(())
+        })?;
+        self.reference.copy_from_slice(pos);
+        self.valid = true;
+        Ok(())
+    }
+}
+
+/// [`plan`] from valid neighbour lists instead of a cell sweep: the same plan, bit for bit.
+fn plan_listed(
+    w: &World,
+    pos: &[[f64; 3]],
+    nb: &Neighbours<'_>,
+    c: &mut Contacts<'_>,
+) -> Result<(), Error> {
+    let cap = c.capacity;
+    for i in 0..pos.len() {
+        let base = i * cap;
+        let old = c.count[i] as usize;
+        let mut k = 0usize;
+        let p = pos[i];
+        for s in 0..old {
+            let j = c.partner[base + s];
+            if overlap(w, &p, &pos[j as usize]) > 0.0 {
+                c.plan_partner[base + k] = j;
+                c.plan_from[base + k] = s as u32;
+                k += 1;
+            }
+        }
+        let first_new = k;
+        let olds = &c.partner[base..base + old];
+        let entries = &nb.list[i * nb.capacity..i * nb.capacity + nb.count[i] as usize];
+        for &j in entries {
+            if overlap(w, &p, &pos[j as usize]) <= 0.0 || olds.contains(&j) {
+                continue;
+            }
+            if k == cap {
+                return Err(Error::Capacity);
+            }
+            c.plan_partner[base + k] = j;
+            c.plan_from[base + k] = NEW;
+            k += 1;
+        }
+        c.plan_partner[base + first_new..base + k].sort_unstable();
+        c.plan_count[i] = k as u32;
     }
     Ok(())
 }
@@ -407,9 +544,11 @@ pub(crate) fn forces(
 /// # Errors
 /// [`Error::Capacity`] if the contacts at t_{n+1} would overflow a particle's slots; the state is
 /// then exactly as before the call (only scratch was written).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn step(
     b: &mut Bodies<'_>,
     c: &mut Contacts<'_>,
+    nb: &mut Neighbours<'_>,
     grid: &mut NeighbourGrid<'_>,
     law: &Law,
     m: &Inertia,
@@ -433,8 +572,16 @@ pub(crate) fn step(
         ];
         b.half_v[i] = vh;
     }
-    grid.build(b.next)?;
-    plan(w, b.next, grid, c, false)?;
+    if nb.skin > 0.0 {
+        if nb.stale(w, b.next) {
+            grid.build(b.next)?;
+            nb.build(w, b.next, grid)?;
+        }
+        plan_listed(w, b.next, nb, c)?;
+    } else {
+        grid.build(b.next)?;
+        plan(w, b.next, grid, c, false)?;
+    }
     core::mem::swap(&mut b.pos, &mut b.next);
     forces(
         law, b.pos, b.half_v, b.half_w, b.force, b.torque, c, floor, dt,
@@ -461,6 +608,7 @@ pub(crate) type Velocities<'v> = (&'v [[f64; 3]], &'v [[f64; 3]]);
 pub(crate) fn import(
     b: &mut Bodies<'_>,
     c: &mut Contacts<'_>,
+    nb: &mut Neighbours<'_>,
     grid: &mut NeighbourGrid<'_>,
     law: &Law,
     floor: Floor,
@@ -468,6 +616,7 @@ pub(crate) fn import(
 ) -> Result<(), Error> {
     grid.build(b.next)?;
     plan(&law.world, b.next, grid, c, true)?;
+    nb.valid = false;
     core::mem::swap(&mut b.pos, &mut b.next);
     if let Some((vel, omega)) = velocities {
         b.vel.copy_from_slice(vel);

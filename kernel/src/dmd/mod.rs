@@ -30,7 +30,7 @@ use crate::storage::Carver;
 use crate::{Error, Storage, StorageSize, World};
 use config::Derived;
 use contact::History;
-use integrate::{separation, Bodies, Contacts, Inertia, Law};
+use integrate::{separation, Bodies, Contacts, Inertia, Law, Neighbours};
 
 /// Which operation is running, or ran last.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -171,6 +171,7 @@ pub struct Dmd<'a> {
     derived: Derived,
     bodies: Bodies<'a>,
     contacts: Contacts<'a>,
+    neighbours: Neighbours<'a>,
     grid: NeighbourGrid<'a>,
     measure_grid: NeighbourGrid<'a>,
     columns: &'a mut [f64],
@@ -252,11 +253,20 @@ impl<'a> Dmd<'a> {
         );
         let place_head = carve.words(derived.cells.cells());
         let place_link = carve.words(n);
+        let neighbours = Neighbours {
+            skin: derived.skin,
+            capacity: derived.neighbour_capacity,
+            count: carve.words(n),
+            list: carve.words(n * derived.neighbour_capacity),
+            reference: carve.vectors(n),
+            valid: false,
+        };
         Ok(Dmd {
             config: *config,
             derived,
             bodies,
             contacts,
+            neighbours,
             grid,
             measure_grid,
             columns,
@@ -428,6 +438,7 @@ impl<'a> Dmd<'a> {
         let imported = integrate::import(
             &mut self.bodies,
             &mut self.contacts,
+            &mut self.neighbours,
             &mut self.grid,
             &law,
             rest,
@@ -644,6 +655,7 @@ impl<'a> Dmd<'a> {
         integrate::import(
             &mut self.bodies,
             &mut self.contacts,
+            &mut self.neighbours,
             &mut self.grid,
             &law,
             floor,
@@ -863,6 +875,7 @@ impl<'a> Dmd<'a> {
         integrate::step(
             &mut self.bodies,
             &mut self.contacts,
+            &mut self.neighbours,
             &mut self.grid,
             &law,
             &inertia,
