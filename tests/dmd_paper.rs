@@ -21,6 +21,15 @@ fn new_dmd(config: &DmdConfig) -> Dmd<'static> {
     Dmd::new(config, Storage { floats, words }).expect("storage")
 }
 
+/// CPU time of this thread in s (Linux `/proc/thread-self/schedstat`), NaN elsewhere: on a shared
+/// machine it says more about the engine than wall time.
+fn cpu() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+        .map_or(f64::NAN, |ns| ns * 1e-9)
+}
+
 fn env<T: std::str::FromStr>(name: &str, default: T) -> T {
     std::env::var(name)
         .ok()
@@ -48,18 +57,20 @@ fn paper_pour_and_taps() {
         sim.time_step(),
         sim.tap_steps(&config.tap)
     );
-    let clock = Instant::now();
+    let (clock, cpu0) = (Instant::now(), cpu());
     let pour = sim.pour().unwrap();
-    let wall = clock.elapsed().as_secs_f64();
+    let (wall, busy) = (clock.elapsed().as_secs_f64(), cpu() - cpu0);
     let m = sim.measure().unwrap();
     println!(
-        "pour (mu_pour = {}): {:?} after {} steps ({:.3} s simulated), {:.1} s wall, {:.1} ns/particle-step",
+        "pour (mu_pour = {}): {:?} after {} steps ({:.3} s simulated), {:.1} s wall, {:.1} s CPU, \
+         {:.1} ns CPU/particle-step",
         config.pour_friction,
         pour.outcome,
         pour.steps,
         pour.time,
         wall,
-        wall * 1e9 / (pour.steps as f64 * n)
+        busy,
+        busy * 1e9 / (pour.steps as f64 * n)
     );
     println!(
         "  v0 = {:.4} (paper 0.5677; prototype at mu = 0.1: 0.624), global {:.4} (prototype 0.620), \
@@ -74,16 +85,17 @@ fn paper_pour_and_taps() {
     assert_eq!(pour.outcome, Outcome::Settled);
     let prototype = [0.627, 0.629, 0.631, 0.632, 0.633, 0.633, 0.634];
     for k in 0..taps {
-        let clock = Instant::now();
+        let (clock, cpu0) = (Instant::now(), cpu());
         let p = sim.tap().unwrap();
-        let wall = clock.elapsed().as_secs_f64();
+        let (wall, busy) = (clock.elapsed().as_secs_f64(), cpu() - cpu0);
         let m = sim.measure().unwrap();
         let proto = prototype
             .get(k as usize)
             .map_or(String::from("-"), |v| format!("{v}"));
         println!(
             "tap {}: v = {:.4} (prototype {proto}), global {:.4}, H_s = {:.2} d, <Nc> = {:.2}, \
-             KE at end of rest {:.2e} m g d, max overlap {:.2e} d, {:.1} s wall, {:.1} ns/particle-step",
+             KE at end of rest {:.2e} m g d, max overlap {:.2e} d, {:.1} s wall, {:.1} s CPU, \
+             {:.1} ns CPU/particle-step",
             m.taps,
             m.bed.bulk_fraction,
             m.bed.global_fraction,
@@ -92,7 +104,8 @@ fn paper_pour_and_taps() {
             p.kinetic,
             m.max_overlap / d,
             wall,
-            wall * 1e9 / (p.steps as f64 * n)
+            busy,
+            busy * 1e9 / (p.steps as f64 * n)
         );
     }
     println!("paper after 1000 taps: <v> = 0.657");

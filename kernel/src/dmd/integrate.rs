@@ -2,18 +2,17 @@
 //!
 //! A step from t_n to t_{n+1}:
 //! 1. half kick and drift into scratch: `v½ = v + ½ a Δt`, `x' = x + v½ Δt` (x and z wrapped);
-//! 2. rebuild the cell list on x' and *plan* the contacts: for each i, its surviving contacts
-//!    (old slot order), then the new ones from a half-shell sweep of the cells (cell order), each
-//!    pair at its lower index. A plan that needs more than the capacity refuses the step: nothing
-//!    of the state has changed yet;
+//! 2. *plan* the contacts at x': for each i, its surviving contacts (old slot order), then the
+//!    new ones (sorted by partner index), each pair at its lower index. A plan that needs more than
+//!    the capacity refuses the step: nothing of the state has changed yet;
 //! 3. commit x', then evaluate the forces in the fixed order (particle i, its planned contacts,
 //!    then its floor contact), updating each contact's history in place; the slip of a step is
 //!    `Δs = v_rel(t_{n+½}) Δt`, exactly the relative displacement of the contact points;
 //! 4. second half kick `v = v½ + ½ a' Δt`, and the same for ω.
 //!
-//! With a Verlet skin the sweep of step 2 reads per-particle neighbour lists instead, rebuilt
-//! only when some sphere has moved half a skin; new contacts are sorted by partner index either
-//! way, so both give the same bits.
+//! New contacts come from per-particle Verlet lists (partners within d + skin, rebuilt from the
+//! cell list only when some sphere has moved half a skin), or with a zero skin from a half-shell
+//! sweep of the cell list rebuilt every step; sorting them makes both give the same bits.
 //!
 //! Each pair's history is stored once, in the slots of its lower index. Every distance goes
 //! through one function ([`separation`]), so the plan and the force pass agree to the bit.
@@ -198,7 +197,7 @@ impl Sweep<'_> {
 /// contact is ignored (an import). Changes only the plan.
 ///
 /// Survivors first, in slot order, for every particle; then a half-shell sweep over the cells
-/// appends each new pair (in cell order) to the plan of its lower index.
+/// appends each new pair to the plan of its lower index; finally the new ones are sorted.
 ///
 /// # Errors
 /// [`Error::Capacity`] if a particle would need more than `capacity` contacts.
