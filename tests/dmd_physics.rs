@@ -392,8 +392,9 @@ fn tapping_a_loose_bed_raises_its_density() {
         );
         v.push(m.bed.bulk_fraction);
     }
-    // Measured on a 500-sphere version of this bed: v0 = 0.599, then 0.624, 0.630 after taps 1
-    // and 2. A rise of 0.01 is several times the tap-to-tap scatter of such small beds.
+    // Measured on this bed: v0 = 0.602, then 0.616 and 0.621 after taps 1 and 2 (a 500-sphere
+    // 6 d × 6 d bed: 0.599 -> 0.624, 0.630). A rise of 0.01 is several times the tap-to-tap
+    // scatter of such small beds.
     let last = *v.last().unwrap();
     assert!(last > v0 + 0.01, "v did not rise: {v0:.4} -> {v:?}");
 }
