@@ -257,6 +257,101 @@
 #define TAPSIM_FIELD_CEILING 23
 
 /**
+ * The DMD configuration field `diameter`.
+ */
+#define TAPSIM_FIELD_DIAMETER 24
+
+/**
+ * The DMD configuration field `density`.
+ */
+#define TAPSIM_FIELD_DENSITY 25
+
+/**
+ * The DMD configuration field `stiffness`.
+ */
+#define TAPSIM_FIELD_STIFFNESS 26
+
+/**
+ * The DMD configuration field `restitution`.
+ */
+#define TAPSIM_FIELD_RESTITUTION 27
+
+/**
+ * The DMD configuration field `tangential_ratio`.
+ */
+#define TAPSIM_FIELD_TANGENTIAL_RATIO 28
+
+/**
+ * The DMD configuration field `friction`.
+ */
+#define TAPSIM_FIELD_FRICTION 29
+
+/**
+ * The DMD configuration field `floor_friction`.
+ */
+#define TAPSIM_FIELD_FLOOR_FRICTION 30
+
+/**
+ * The DMD configuration field `pour_friction`.
+ */
+#define TAPSIM_FIELD_POUR_FRICTION 31
+
+/**
+ * The DMD configuration field `damping`.
+ */
+#define TAPSIM_FIELD_DAMPING 32
+
+/**
+ * The DMD configuration field `time_step`.
+ */
+#define TAPSIM_FIELD_TIME_STEP 33
+
+/**
+ * The DMD configuration field `tap_amplitude`.
+ */
+#define TAPSIM_FIELD_TAP_AMPLITUDE 34
+
+/**
+ * The DMD configuration field `tap_duration`.
+ */
+#define TAPSIM_FIELD_TAP_DURATION 35
+
+/**
+ * The DMD configuration field `tap_rest`.
+ */
+#define TAPSIM_FIELD_TAP_REST 36
+
+/**
+ * The DMD configuration field `settle_energy`.
+ */
+#define TAPSIM_FIELD_SETTLE_ENERGY 37
+
+/**
+ * The DMD configuration field `settle_interval`.
+ */
+#define TAPSIM_FIELD_SETTLE_INTERVAL 38
+
+/**
+ * The DMD configuration field `max_pour_steps`.
+ */
+#define TAPSIM_FIELD_MAX_POUR_STEPS 39
+
+/**
+ * The DMD configuration field `contact_capacity`.
+ */
+#define TAPSIM_FIELD_CONTACT_CAPACITY 40
+
+/**
+ * The DMD configuration field `skin`.
+ */
+#define TAPSIM_FIELD_SKIN 41
+
+/**
+ * The DMD configuration field `neighbour_capacity`.
+ */
+#define TAPSIM_FIELD_NEIGHBOUR_CAPACITY 42
+
+/**
  * Major version of this header. Compare with `tapsim_version_number()` at start-up.
  */
 #define TAPSIM_VERSION_MAJOR 0

@@ -59,7 +59,7 @@ pub const TAPSIM_OUTCOME_CANCELLED: u32 = 5;
 
 /// One past the last field number.
 #[cfg(test)]
-pub(crate) const FIELD_COUNT: u32 = 24;
+pub(crate) const FIELD_COUNT: u32 = 43;
 
 /// No configuration field is out of range. The `TAPSIM_FIELD_*` values name the fields of
 /// `tapsim_mc_config` for `tapsim_mc_config_field` (stable, never reused);
@@ -111,6 +111,44 @@ pub const TAPSIM_FIELD_CONTACT_TOLERANCE: u32 = 21;
 pub const TAPSIM_FIELD_REFERENCE_PARTICLES: u32 = 22;
 /// The configuration field `ceiling`.
 pub const TAPSIM_FIELD_CEILING: u32 = 23;
+/// The DMD configuration field `diameter`.
+pub const TAPSIM_FIELD_DIAMETER: u32 = 24;
+/// The DMD configuration field `density`.
+pub const TAPSIM_FIELD_DENSITY: u32 = 25;
+/// The DMD configuration field `stiffness`.
+pub const TAPSIM_FIELD_STIFFNESS: u32 = 26;
+/// The DMD configuration field `restitution`.
+pub const TAPSIM_FIELD_RESTITUTION: u32 = 27;
+/// The DMD configuration field `tangential_ratio`.
+pub const TAPSIM_FIELD_TANGENTIAL_RATIO: u32 = 28;
+/// The DMD configuration field `friction`.
+pub const TAPSIM_FIELD_FRICTION: u32 = 29;
+/// The DMD configuration field `floor_friction`.
+pub const TAPSIM_FIELD_FLOOR_FRICTION: u32 = 30;
+/// The DMD configuration field `pour_friction`.
+pub const TAPSIM_FIELD_POUR_FRICTION: u32 = 31;
+/// The DMD configuration field `damping`.
+pub const TAPSIM_FIELD_DAMPING: u32 = 32;
+/// The DMD configuration field `time_step`.
+pub const TAPSIM_FIELD_TIME_STEP: u32 = 33;
+/// The DMD configuration field `tap_amplitude`.
+pub const TAPSIM_FIELD_TAP_AMPLITUDE: u32 = 34;
+/// The DMD configuration field `tap_duration`.
+pub const TAPSIM_FIELD_TAP_DURATION: u32 = 35;
+/// The DMD configuration field `tap_rest`.
+pub const TAPSIM_FIELD_TAP_REST: u32 = 36;
+/// The DMD configuration field `settle_energy`.
+pub const TAPSIM_FIELD_SETTLE_ENERGY: u32 = 37;
+/// The DMD configuration field `settle_interval`.
+pub const TAPSIM_FIELD_SETTLE_INTERVAL: u32 = 38;
+/// The DMD configuration field `max_pour_steps`.
+pub const TAPSIM_FIELD_MAX_POUR_STEPS: u32 = 39;
+/// The DMD configuration field `contact_capacity`.
+pub const TAPSIM_FIELD_CONTACT_CAPACITY: u32 = 40;
+/// The DMD configuration field `skin`.
+pub const TAPSIM_FIELD_SKIN: u32 = 41;
+/// The DMD configuration field `neighbour_capacity`.
+pub const TAPSIM_FIELD_NEIGHBOUR_CAPACITY: u32 = 42;
 
 /// The C number of a configuration field. Exhaustive: a new kernel field needs a new number.
 pub(crate) fn field(f: ConfigField) -> u32 {
@@ -138,6 +176,25 @@ pub(crate) fn field(f: ConfigField) -> u32 {
         ConfigField::ContactTolerance => TAPSIM_FIELD_CONTACT_TOLERANCE,
         ConfigField::ReferenceParticles => TAPSIM_FIELD_REFERENCE_PARTICLES,
         ConfigField::Ceiling => TAPSIM_FIELD_CEILING,
+        ConfigField::Diameter => TAPSIM_FIELD_DIAMETER,
+        ConfigField::Density => TAPSIM_FIELD_DENSITY,
+        ConfigField::Stiffness => TAPSIM_FIELD_STIFFNESS,
+        ConfigField::Restitution => TAPSIM_FIELD_RESTITUTION,
+        ConfigField::TangentialStiffness => TAPSIM_FIELD_TANGENTIAL_RATIO,
+        ConfigField::Friction => TAPSIM_FIELD_FRICTION,
+        ConfigField::FloorFriction => TAPSIM_FIELD_FLOOR_FRICTION,
+        ConfigField::PourFriction => TAPSIM_FIELD_POUR_FRICTION,
+        ConfigField::Damping => TAPSIM_FIELD_DAMPING,
+        ConfigField::TimeStep => TAPSIM_FIELD_TIME_STEP,
+        ConfigField::TapAmplitude => TAPSIM_FIELD_TAP_AMPLITUDE,
+        ConfigField::TapDuration => TAPSIM_FIELD_TAP_DURATION,
+        ConfigField::TapRest => TAPSIM_FIELD_TAP_REST,
+        ConfigField::SettleEnergy => TAPSIM_FIELD_SETTLE_ENERGY,
+        ConfigField::SettleInterval => TAPSIM_FIELD_SETTLE_INTERVAL,
+        ConfigField::MaxPourSteps => TAPSIM_FIELD_MAX_POUR_STEPS,
+        ConfigField::ContactCapacity => TAPSIM_FIELD_CONTACT_CAPACITY,
+        ConfigField::Skin => TAPSIM_FIELD_SKIN,
+        ConfigField::NeighbourCapacity => TAPSIM_FIELD_NEIGHBOUR_CAPACITY,
     }
 }
 
@@ -168,6 +225,25 @@ pub(crate) fn field_name(f: u32) -> &'static CStr {
         TAPSIM_FIELD_CONTACT_TOLERANCE => c"contact_tolerance",
         TAPSIM_FIELD_REFERENCE_PARTICLES => c"reference_particles",
         TAPSIM_FIELD_CEILING => c"ceiling",
+        TAPSIM_FIELD_DIAMETER => c"diameter",
+        TAPSIM_FIELD_DENSITY => c"density",
+        TAPSIM_FIELD_STIFFNESS => c"stiffness",
+        TAPSIM_FIELD_RESTITUTION => c"restitution",
+        TAPSIM_FIELD_TANGENTIAL_RATIO => c"tangential_ratio",
+        TAPSIM_FIELD_FRICTION => c"friction",
+        TAPSIM_FIELD_FLOOR_FRICTION => c"floor_friction",
+        TAPSIM_FIELD_POUR_FRICTION => c"pour_friction",
+        TAPSIM_FIELD_DAMPING => c"damping",
+        TAPSIM_FIELD_TIME_STEP => c"time_step",
+        TAPSIM_FIELD_TAP_AMPLITUDE => c"tap_amplitude",
+        TAPSIM_FIELD_TAP_DURATION => c"tap_duration",
+        TAPSIM_FIELD_TAP_REST => c"tap_rest",
+        TAPSIM_FIELD_SETTLE_ENERGY => c"settle_energy",
+        TAPSIM_FIELD_SETTLE_INTERVAL => c"settle_interval",
+        TAPSIM_FIELD_MAX_POUR_STEPS => c"max_pour_steps",
+        TAPSIM_FIELD_CONTACT_CAPACITY => c"contact_capacity",
+        TAPSIM_FIELD_SKIN => c"skin",
+        TAPSIM_FIELD_NEIGHBOUR_CAPACITY => c"neighbour_capacity",
         _ => c"unknown field",
     }
 }

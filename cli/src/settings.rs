@@ -56,6 +56,26 @@ pub fn flag_of(field: ConfigField) -> &'static str {
         F::SlabMargin => "--slab-margin",
         F::ContactTolerance => "--contact-tolerance",
         F::ReferenceParticles => "--reference-particles",
+        // DMD fields: the Monte Carlo configuration never names them.
+        F::Diameter
+        | F::Density
+        | F::Stiffness
+        | F::Restitution
+        | F::TangentialStiffness
+        | F::Friction
+        | F::FloorFriction
+        | F::PourFriction
+        | F::Damping
+        | F::TimeStep
+        | F::TapAmplitude
+        | F::TapDuration
+        | F::TapRest
+        | F::SettleEnergy
+        | F::SettleInterval
+        | F::MaxPourSteps
+        | F::ContactCapacity
+        | F::Skin
+        | F::NeighbourCapacity => "--config",
     }
 }
 
@@ -86,6 +106,25 @@ fn value_of(field: ConfigField, c: &McConfig) -> String {
         F::SlabMargin => c.measure.slab_margin.to_string(),
         F::ContactTolerance => c.measure.contact_tolerance.to_string(),
         F::ReferenceParticles => c.reference_particles.to_string(),
+        F::Diameter
+        | F::Density
+        | F::Stiffness
+        | F::Restitution
+        | F::TangentialStiffness
+        | F::Friction
+        | F::FloorFriction
+        | F::PourFriction
+        | F::Damping
+        | F::TimeStep
+        | F::TapAmplitude
+        | F::TapDuration
+        | F::TapRest
+        | F::SettleEnergy
+        | F::SettleInterval
+        | F::MaxPourSteps
+        | F::ContactCapacity
+        | F::Skin
+        | F::NeighbourCapacity => String::new(),
     }
 }
 
