@@ -146,3 +146,53 @@ fn sensitivity_to_the_chosen_defaults() {
         println!("{label:>20}: v0 {v0:.4}, v(50) {v:.4} ± {s:.4}");
     }
 }
+
+#[test]
+#[ignore = "long: cargo test --release --test paper commensurate -- --ignored --nocapture"]
+fn commensurate_box_over_many_taps() {
+    // PHYSICS.md §4.5: in a box that holds a close-packed layer (12 d × 7√3 d) the layers should
+    // approach 0.5 + k sqrt(2/3). This prints how far 1000 γ = 0.25 taps of an 800-sphere bed get:
+    // the floor layer's count (168 when close-packed) and the first layer heights, every 100 taps.
+    // (Measured: still the stretched ≈ 0.78–0.80 d spacing after 1000 taps, floor layer ≈ 140.)
+    let lz = 7.0 * 3f64.sqrt();
+    let cfg = McConfig {
+        particles: 800,
+        box_z: lz,
+        seed: 3,
+        ..McConfig::default()
+    };
+    let mut mc = new_mc(&cfg).unwrap();
+    mc.pour().unwrap();
+    let v0 = mc.measure().unwrap().bed.bulk_fraction;
+    let mut prof = vec![0.0; 4096];
+    for k in 0..=1000 {
+        if k > 0 {
+            mc.tap(Tap::Lift { gamma: 0.25 }).unwrap();
+        }
+        if k % 100 == 0 {
+            let n = mc.profile(0.02, &mut prof).unwrap();
+            // Centroid of n̄ in each window around the close-packed heights.
+            let layers: Vec<f64> = (0..4)
+                .map(|j| {
+                    let c = 0.5 + f64::from(j) * (2.0f64 / 3.0).sqrt();
+                    let (mut w, mut wy) = (0.0, 0.0);
+                    for (b, f) in prof[..n].iter().enumerate() {
+                        let y = (b as f64 + 0.5) * 0.02;
+                        if (y - c).abs() < 0.3 {
+                            w += f;
+                            wy += f * y;
+                        }
+                    }
+                    wy / w
+                })
+                .collect();
+            let floor = mc.positions().iter().filter(|p| p[1] < 0.9).count();
+            let v = mc.measure().unwrap().bed.bulk_fraction;
+            println!("tap {k:>4}: v {v:.4}, floor layer {floor} of 168, layers {layers:.3?}");
+        }
+    }
+    assert!(
+        mc.measure().unwrap().bed.bulk_fraction > v0,
+        "the bed did not densify"
+    );
+}
