@@ -129,7 +129,7 @@ fn sensitivity_to_the_chosen_defaults() {
             },
         ),
         (
-            "epsilon slab 3 d",
+            "slab margin 3 d",
             McConfig {
                 measure: tapsim_kernel::measure::MeasureConfig {
                     slab_margin: 3.0,
