@@ -10,8 +10,9 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
+use tapsim_kernel::dmd::{Dmd, DmdConfig};
 use tapsim_kernel::mc::{McConfig, Tap};
-use tapsim_kernel::Error;
+use tapsim_kernel::{Error, Storage};
 use tapsim_suite::new_mc;
 
 struct Counting;
@@ -127,6 +128,66 @@ fn simulation_calls_allocate_nothing() {
     let sum = result.expect("the calls succeed");
     std::hint::black_box(sum);
     assert_eq!(n, 0, "simulation calls made {n} allocations or frees");
+}
+
+#[test]
+fn dmd_calls_allocate_nothing() {
+    // Set-up: two simulations over leaked storage and every output buffer, before arming.
+    let config = DmdConfig {
+        particles: 60,
+        box_x: 4.0,
+        box_z: 4.0,
+        ..DmdConfig::default()
+    };
+    let new = || {
+        let size = Dmd::storage_size(&config).unwrap();
+        let floats = Box::leak(vec![0.0f64; size.floats].into_boxed_slice());
+        let words = Box::leak(vec![0u32; size.words].into_boxed_slice());
+        Dmd::new(&config, Storage { floats, words }).unwrap()
+    };
+    let (mut dmd, mut other) = (new(), new());
+    let mut snapshot = vec![0u8; Dmd::max_snapshot_size(&config).unwrap()];
+    let mut damaged = snapshot.clone();
+    let mut profile = vec![0.0f64; 4096];
+    let mut state = vec![[0.0f64; 3]; 3 * 60];
+
+    let (result, n) = allocations_in(|| -> Result<u64, Error> {
+        let mut sum = 0u64;
+        dmd.pour()?;
+        dmd.tap()?;
+        dmd.begin_tap()?;
+        sum += dmd.advance(150)?.used;
+        // Mid-tap: hash and snapshot, restore into another simulation (busy or not).
+        sum ^= dmd.state_hash();
+        let len = dmd.write_snapshot(&mut snapshot)?;
+        sum += dmd.snapshot_size() as u64;
+        other.read_snapshot(&snapshot[..len])?;
+        damaged[..len].copy_from_slice(&snapshot[..len]);
+        damaged[len / 2] ^= 1;
+        sum += u64::from(other.read_snapshot(&damaged[..len]).is_err());
+        sum += u64::from(other.read_snapshot(&snapshot[..len - 1]).is_err());
+        while !dmd.advance(10_000)?.done() {}
+        other.advance(1_000)?;
+        other.cancel();
+        let m = dmd.measure()?;
+        sum += m.steps;
+        let bins = dmd.profile_len(0.05)?;
+        sum += dmd.profile(0.05, &mut profile[..bins])? as u64;
+        let (p, rest) = state.split_at_mut(60);
+        let (v, w) = rest.split_at_mut(60);
+        p.copy_from_slice(dmd.positions());
+        v.copy_from_slice(dmd.velocities());
+        w.copy_from_slice(dmd.angular_velocities());
+        other.set_state(p, v, w)?;
+        sum ^= other.state_hash();
+        // Refused calls allocate nothing either.
+        sum += u64::from(dmd.advance(10).is_err());
+        sum += u64::from(dmd.read_snapshot(&snapshot[..10]).is_err());
+        Ok(sum)
+    });
+    let sum = result.expect("the calls succeed");
+    std::hint::black_box(sum);
+    assert_eq!(n, 0, "DMD calls made {n} allocations or frees");
 }
 
 /// Counts a C call that did not return `TAPSIM_OK`. Inside the counted region nothing may panic or

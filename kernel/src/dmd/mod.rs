@@ -18,6 +18,7 @@ mod config;
 pub mod contact;
 mod integrate;
 mod protocol;
+mod replay;
 
 pub use config::{collision_time, DmdConfig, HalfSine, STANDARD_GRAVITY};
 pub use integrate::Floor;
