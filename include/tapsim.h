@@ -1,6 +1,7 @@
 /*
  * tapsim: an embeddable simulation kernel for density relaxation of granular packings by tapping
- * (hard-sphere Monte Carlo). Link libtapsim.a or libtapsim.so.
+ * (hard-sphere Monte Carlo, and soft-sphere DMD: the tapsim_dmd_* functions). Link libtapsim.a or
+ * libtapsim.so.
  *
  * Conventions of every function:
  *  - It returns a tapsim_status: TAPSIM_OK (0) on success, otherwise why it refused. A refused call
@@ -14,7 +15,9 @@
  *    TAPSIM_ERR_PANIC and poisons that simulation: later calls return TAPSIM_ERR_POISONED.
  *    (The firmware build, without std, cannot catch a panic: it aborts with a trap instruction.)
  *
- * Units: lengths in sphere diameters d, energies in m g d.
+ * Units: MC lengths in sphere diameters d, energies in m g d. DMD (tapsim_dmd_*) in SI units
+ * (m, kg, s, J), except the box sides and profile bins, in d. The DMD functions follow the same
+ * conventions as the MC ones (tapsim_dmd_init/create/destroy, begin/advance/cancel, snapshots).
  *
  * Memory: tapsim_mc_init carves a simulation out of one caller buffer (size from
  * tapsim_mc_storage_size, alignment TAPSIM_STORAGE_ALIGN) and never allocates; tapsim_mc_create
@@ -40,6 +43,26 @@
 
 #include <stddef.h>
 #include <stdint.h>
+
+/**
+ * Which per-sphere vectors `tapsim_dmd_get_vectors` copies: centers, in m.
+ */
+#define TAPSIM_DMD_POSITIONS 0
+
+/**
+ * Velocities, in m/s.
+ */
+#define TAPSIM_DMD_VELOCITIES 1
+
+/**
+ * Angular velocities, in rad/s.
+ */
+#define TAPSIM_DMD_ANGULAR_VELOCITIES 2
+
+/**
+ * Contact forces on each sphere at the current positions (gravity excluded), in N.
+ */
+#define TAPSIM_DMD_FORCES 3
 
 /**
  * Alignment, in bytes, that the storage buffer given to `tapsim_mc_init` must have. Memory from
@@ -352,6 +375,47 @@
 #define TAPSIM_FIELD_NEIGHBOUR_CAPACITY 42
 
 /**
+ * The value of `tapsim_dmd_config.magic` set by `tapsim_dmd_config_default()`. Changes whenever
+ * the struct's meaning changes, so a struct from another version is refused.
+ */
+#define TAPSIM_DMD_CONFIG_MAGIC 1413742593
+
+/**
+ * Operation (DMD): a host-given floor path (Rust API only so far).
+ */
+#define TAPSIM_OPERATION_PATH 4
+
+/**
+ * Operation (DMD): a free run with the floor at rest.
+ */
+#define TAPSIM_OPERATION_RUN 5
+
+/**
+ * Outcome (DMD): a pour whose kinetic energy per particle fell below `settle_energy`.
+ */
+#define TAPSIM_OUTCOME_SETTLED 6
+
+/**
+ * Outcome (DMD): a tap or run that completed its steps.
+ */
+#define TAPSIM_OUTCOME_DONE 7
+
+/**
+ * Floor phase (DMD): at rest (outside a tap, or in a tap's rest).
+ */
+#define TAPSIM_FLOOR_REST 0
+
+/**
+ * Floor phase (DMD): in the half sine of a tap.
+ */
+#define TAPSIM_FLOOR_LIFT 1
+
+/**
+ * Floor phase (DMD): following a host-given path.
+ */
+#define TAPSIM_FLOOR_HOST 2
+
+/**
  * Major version of this header. Compare with `tapsim_version_number()` at start-up.
  */
 #define TAPSIM_VERSION_MAJOR 0
@@ -372,11 +436,330 @@
 #define TAPSIM_VERSION_NUMBER (((TAPSIM_VERSION_MAJOR << 16) | (TAPSIM_VERSION_MINOR << 8)) | TAPSIM_VERSION_PATCH)
 
 /**
+ * A soft-sphere DMD simulation (opaque). Made by `tapsim_dmd_init` in caller memory or by
+ * `tapsim_dmd_create` on the heap. No global state: any number may exist side by side, but one
+ * simulation must be used by one thread at a time.
+ */
+typedef struct tapsim_dmd tapsim_dmd;
+
+/**
  * A Monte Carlo simulation (opaque). Made by `tapsim_mc_init` in caller memory or by
  * `tapsim_mc_create` on the heap. No global state: any number may exist side by side, but one
  * simulation must be used by one thread at a time.
  */
 typedef struct tapsim_mc tapsim_mc;
+
+/**
+ * Configuration of a soft-sphere DMD simulation, in SI units (m, kg, s) except the box sides and
+ * the lengths of the measures, which are in sphere diameters d.
+ *
+ * Always start from `tapsim_dmd_config_default()` (the paper's preset: 3456 acrylic spheres of
+ * 25.6 mm in a 12 d × 12 d box, the paper's half-sine tap) and change the fields you need: it
+ * sets `struct_size` and `magic`, without which the struct is refused
+ * (`TAPSIM_ERR_CONFIG_VERSION`). Out-of-range values are refused with `TAPSIM_ERR_INVALID_CONFIG`
+ * (`tapsim_dmd_config_field` says which) or `TAPSIM_ERR_BOX_TOO_SMALL`.
+ */
+typedef struct tapsim_dmd_config {
+  /**
+   * `sizeof(tapsim_dmd_config)`, set by `tapsim_dmd_config_default()`. Do not change.
+   */
+  size_t struct_size;
+  /**
+   * `TAPSIM_DMD_CONFIG_MAGIC`, set by `tapsim_dmd_config_default()`. Do not change.
+   */
+  uint32_t magic;
+  /**
+   * Number of spheres N. Default 3456. Range 1 to 2^24.
+   */
+  uint32_t particles;
+  /**
+   * Periodic box side along x, in sphere diameters d (not metres). Default 12. At least 3 (1 + skin).
+   */
+  double box_x;
+  /**
+   * Periodic box side along z, in d. Default 12.
+   */
+  double box_z;
+  /**
+   * Sphere diameter d, in m. Default 0.0256 (25.6 mm). In [1e-9, 1e3].
+   */
+  double diameter;
+  /**
+   * Material density ρ, in kg/m³. Default 1200 (acrylic). > 0.
+   */
+  double density;
+  /**
+   * Gravity g, in m/s². Default 9.81. Finite, ≥ 0 (0 switches it off).
+   */
+  double gravity;
+  /**
+   * Loading stiffness K1 of the Walton–Braun normal spring, in N/m. Default 2.8e5. > 0.
+   */
+  double stiffness;
+  /**
+   * Restitution e = sqrt(K1/K2), in (0, 1]: the unloading stiffness is K2 = K1/e². Default 0.9.
+   */
+  double restitution;
+  /**
+   * Initial tangential stiffness over K1, K_T0/K1. Default 0.8. ≥ 0.
+   */
+  double tangential_ratio;
+  /**
+   * Sliding friction μ between spheres. Default 0.1. ≥ 0.
+   */
+  double friction;
+  /**
+   * Sliding friction μ between spheres and the floor. Default 0.1. ≥ 0.
+   */
+  double floor_friction;
+  /**
+   * Friction used during a pour, for pairs and the floor alike. Default 0.1. ≥ 0. A larger value pours looser beds (μ = 0.1 pours to v ≈ 0.62, denser than the paper's 0.568).
+   */
+  double pour_friction;
+  /**
+   * Normal dashpot ζ (fraction of critical). Default 0 (off, as in the paper). ≥ 0.
+   */
+  double damping;
+  /**
+   * Time step Δt, in s; 0 = automatic t_c/50 (t_c: pair collision time). Default 0. A Δt above t_c/10 is refused.
+   */
+  double time_step;
+  /**
+   * Amplitude a of the half-sine floor tap, in m. Default 8.97e-3 (a/d = 0.35, Γ = 2.03). In [0, 1e3].
+   */
+  double tap_amplitude;
+  /**
+   * Duration τ of the half sine, in s. Default 1/15. In (0, 1e6].
+   */
+  double tap_duration;
+  /**
+   * Rest t_r after the half sine, floor at rest at 0, in s. Default 0.3. In [0, 1e6].
+   */
+  double tap_rest;
+  /**
+   * A pour has settled when the kinetic energy per particle is below this, in m g d. Default 1e-5 (a settled bed rings at ≈ 2e-6). > 0.
+   */
+  double settle_energy;
+  /**
+   * Packing fraction of the random placement that starts a pour. Default 0.25. In (0, 0.3].
+   */
+  double pour_fraction;
+  /**
+   * Verlet skin, in d. Default 0.1. In [0, 1]; 0 = search the cells every step. Results do not depend on it.
+   */
+  double skin;
+  /**
+   * Height covered by the cell grid, in d; 0 = automatic (placement height + 2 d). Default 0.
+   */
+  double grid_height;
+  /**
+   * Bulk slab of the measures: `[margin, H_s − margin]`, in d. Default 2. ≥ 0.
+   */
+  double slab_margin;
+  /**
+   * The measures' ⟨Nc⟩ counts distances ≤ d (1 + ε): this is ε. Default 0. In [0, 1].
+   */
+  double contact_tolerance;
+  /**
+   * Step cap of a pour: one reaching it ends as capped. Default 1e6 (≈ 8 s). ≥ 1.
+   */
+  uint64_t max_pour_steps;
+  /**
+   * Seed of the random stream (pour placement). Default 1.
+   */
+  uint64_t seed;
+  /**
+   * Stream of the seed: realization k of an ensemble uses stream k. Default 0.
+   */
+  uint64_t stream;
+  /**
+   * Steps between the kinetic-energy checks of a pour. Default 100. ≥ 1.
+   */
+  uint32_t settle_interval;
+  /**
+   * Placement attempts allowed per particle before a pour is refused. Default 1000. ≥ 1.
+   */
+  uint32_t pour_attempts;
+  /**
+   * Contact slots per particle, 1 to 64. Default 16. A step that would need more is refused (`TAPSIM_ERR_CAPACITY`).
+   */
+  uint32_t contact_capacity;
+  /**
+   * Neighbour-list entries per particle, 1 to 1024. Default 32.
+   */
+  uint32_t neighbour_capacity;
+} tapsim_dmd_config;
+
+/**
+ * What a tapsim call returns: `TAPSIM_OK` (0) on success, otherwise why it was refused. A refused
+ * call changes nothing and writes no output. Values are stable across versions and never reused;
+ * a newer library may add values, so treat any unknown non-zero value as an error
+ * (`tapsim_status_str` names every value, including unknown ones).
+ *
+ * Values 1–99 are raised by the C boundary itself; values 100–199 by the simulation kernel.
+ */
+typedef uint32_t tapsim_status;
+
+/**
+ * Progress of a DMD pour, tap or run.
+ */
+typedef struct tapsim_dmd_progress {
+  /**
+   * Time steps this call ran.
+   */
+  uint64_t used;
+  /**
+   * Steps of the operation so far.
+   */
+  uint64_t steps;
+  /**
+   * Time into the operation, in s (steps · Δt).
+   */
+  double time;
+  /**
+   * Kinetic energy per particle (translational + rotational) at the last check of a pour or at
+   * the end of a tap or run, in m g d (in J when g = 0); 0 before any.
+   */
+  double kinetic;
+  /**
+   * `TAPSIM_OPERATION_*`.
+   */
+  uint32_t operation;
+  /**
+   * `TAPSIM_OUTCOME_*`: `RUNNING`, `SETTLED`, `CAPPED` (step cap, or cancelled) or `DONE`.
+   */
+  uint32_t outcome;
+  /**
+   * 1 once the operation has ended, else 0.
+   */
+  uint32_t done;
+} tapsim_dmd_progress;
+
+/**
+ * Measures of a DMD bed, in SI units: heights and slab bounds in m, energies in J.
+ */
+typedef struct tapsim_dmd_measures {
+  /**
+   * Surface height H_s (mean of the column tops), in m.
+   */
+  double surface_height;
+  /**
+   * Bulk solids fraction v in the slab `[margin, H_s − margin]`.
+   */
+  double bulk_fraction;
+  /**
+   * Global solids fraction N V_sphere / (L_x L_z H_s).
+   */
+  double global_fraction;
+  /**
+   * Bottom of the bulk slab, in m.
+   */
+  double slab_bottom;
+  /**
+   * Top of the bulk slab, in m.
+   */
+  double slab_top;
+  /**
+   * ⟨Nc⟩: mean geometric contacts per sphere in the slab (distance ≤ d (1 + ε)).
+   */
+  double coordination;
+  /**
+   * Mean center height, in m.
+   */
+  double mean_height;
+  /**
+   * Translational kinetic energy ½ m Σ v², in J.
+   */
+  double kinetic_translational;
+  /**
+   * Rotational kinetic energy ½ I Σ ω², in J.
+   */
+  double kinetic_rotational;
+  /**
+   * Kinetic energy per particle, in m g d (in J when g = 0).
+   */
+  double kinetic_per_particle;
+  /**
+   * Elastic energy stored in the contacts (normal and tangential springs), in J.
+   */
+  double elastic;
+  /**
+   * Potential energy m g Σ y, in J.
+   */
+  double potential;
+  /**
+   * Overlapping sphere pairs per particle, 2 · pair_contacts / N.
+   */
+  double contacts_per_particle;
+  /**
+   * Force-bearing pairs per particle, 2 · force_bearing / N.
+   */
+  double force_bearing_per_particle;
+  /**
+   * Largest overlap of any contact (pairs and floor), in m.
+   */
+  double max_overlap;
+  /**
+   * Time since creation, in s.
+   */
+  double time;
+  /**
+   * Floor height now, in m.
+   */
+  double floor_height;
+  /**
+   * Floor velocity now, in m/s.
+   */
+  double floor_velocity;
+  /**
+   * Time into the current or last operation (the tap phase time during a tap), in s.
+   */
+  double phase_time;
+  /**
+   * Steps since creation.
+   */
+  uint64_t steps;
+  /**
+   * Taps begun since the last pour.
+   */
+  uint64_t taps;
+  /**
+   * Number of particles measured (N).
+   */
+  uint32_t particles;
+  /**
+   * Particles with centers in the bulk slab.
+   */
+  uint32_t slab_particles;
+  /**
+   * Sphere pairs overlapping (α > 0).
+   */
+  uint32_t pair_contacts;
+  /**
+   * Sphere pairs carrying a normal force.
+   */
+  uint32_t force_bearing;
+  /**
+   * Spheres overlapping the floor (α > 0).
+   */
+  uint32_t floor_contacts;
+  /**
+   * Spheres pressed on the floor (normal force > 0).
+   */
+  uint32_t floor_force_bearing;
+  /**
+   * `TAPSIM_FLOOR_*`: what the floor is doing.
+   */
+  uint32_t floor_phase;
+  /**
+   * `TAPSIM_OPERATION_*`: the current or last operation.
+   */
+  uint32_t operation;
+  /**
+   * `TAPSIM_OUTCOME_*`: its outcome.
+   */
+  uint32_t outcome;
+} tapsim_dmd_measures;
 
 /**
  * Configuration of a Monte Carlo simulation. Lengths are in sphere diameters d, energies in m g d.
@@ -523,16 +906,6 @@ typedef struct tapsim_mc_config {
    */
   uint32_t lateral_amplitude;
 } tapsim_mc_config;
-
-/**
- * What a tapsim call returns: `TAPSIM_OK` (0) on success, otherwise why it was refused. A refused
- * call changes nothing and writes no output. Values are stable across versions and never reused;
- * a newer library may add values, so treat any unknown non-zero value as an error
- * (`tapsim_status_str` names every value, including unknown ones).
- *
- * Values 1–99 are raised by the C boundary itself; values 100–199 by the simulation kernel.
- */
-typedef uint32_t tapsim_status;
 
 /**
  * Progress of the current (or just finished) pour or tap.
@@ -858,6 +1231,388 @@ typedef struct tapsim_mc_info {
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+/**
+ * The default configuration: the paper's DMD preset (3456 acrylic spheres, d = 25.6 mm,
+ * ρ = 1200 kg/m³, K1 = 2.8e5 N/m, e = 0.9, μ = 0.1, in a 12 d × 12 d box; the half-sine tap
+ * a = 8.97 mm, τ = 1/15 s, t_r = 0.3 s; seed 1, stream 0; every field's default is in its
+ * comment), with `struct_size` and `magic` set. Start every configuration here.
+ */
+struct tapsim_dmd_config tapsim_dmd_config_default(void);
+
+/**
+ * Writes to `*size` the number of bytes `tapsim_dmd_init` needs for `config` (handle, arrays,
+ * contact slots and alignment padding). A pure function of the configuration. The buffer must
+ * also be aligned to `TAPSIM_STORAGE_ALIGN` bytes.
+ *
+ * # Errors
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_CONFIG_VERSION`,
+ * `TAPSIM_ERR_INVALID_CONFIG`, `TAPSIM_ERR_BOX_TOO_SMALL`, `TAPSIM_ERR_CAPACITY` (the size does
+ * not fit a `size_t`).
+ *
+ * # Safety
+ * `config` is NULL or points at a readable `tapsim_dmd_config`; `size` is NULL or writable.
+ */
+tapsim_status tapsim_dmd_storage_size(const struct tapsim_dmd_config *config, size_t *size);
+
+/**
+ * Writes to `*field` which field makes `config` invalid, as a `TAPSIM_FIELD_*` value
+ * (`tapsim_mc_config_field_str` names it), or `TAPSIM_FIELD_NONE` when no field is out of range.
+ *
+ * # Errors
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_CONFIG_VERSION`.
+ *
+ * # Safety
+ * `config` as in `tapsim_dmd_storage_size`; `field` is NULL or writable.
+ */
+tapsim_status tapsim_dmd_config_field(const struct tapsim_dmd_config *config, uint32_t *field);
+
+/**
+ * Makes a simulation of `config` inside `buffer` (`len` bytes, aligned to `TAPSIM_STORAGE_ALIGN`,
+ * at least `tapsim_dmd_storage_size` bytes) and writes its handle to `*sim`. Allocates nothing;
+ * the caller owns the buffer (no destroy: just stop using it). No particles are placed yet: pour
+ * (`tapsim_dmd_pour`) or import (`tapsim_dmd_set_state`). The floor is at rest at y = 0.
+ *
+ * # Errors
+ * As `tapsim_dmd_storage_size`, and `TAPSIM_ERR_MISALIGNED` (buffer),
+ * `TAPSIM_ERR_STORAGE_TOO_SMALL` (`len`), `TAPSIM_ERR_ALIASED` (`sim` inside the buffer).
+ *
+ * # Safety
+ * `buffer` is NULL or valid for reads and writes of `len` bytes, and stays valid and otherwise
+ * unused while the simulation is used; `config` as in `tapsim_dmd_storage_size`; `sim` is NULL or
+ * writable.
+ */
+tapsim_status tapsim_dmd_init(void *buffer,
+                              size_t len,
+                              const struct tapsim_dmd_config *config,
+                              struct tapsim_dmd **sim);
+
+/**
+ * Like `tapsim_dmd_init`, but allocates the buffer itself (once) and writes the handle to
+ * `*sim`. Free it with `tapsim_dmd_destroy` (`std` builds only).
+ *
+ * # Errors
+ * As `tapsim_dmd_storage_size`, and `TAPSIM_ERR_OUT_OF_MEMORY`.
+ *
+ * # Safety
+ * `config` as in `tapsim_dmd_storage_size`; `sim` is NULL or writable.
+ */
+tapsim_status tapsim_dmd_create(const struct tapsim_dmd_config *config, struct tapsim_dmd **sim);
+
+/**
+ * Frees a simulation made by `tapsim_dmd_create` (poisoned or not); `sim` is invalid afterwards.
+ * NULL is fine (nothing happens, `TAPSIM_OK`).
+ *
+ * # Errors
+ * `TAPSIM_ERR_BAD_HANDLE`, `TAPSIM_ERR_NOT_OWNED` (made by `tapsim_dmd_init`),
+ * `TAPSIM_ERR_MISALIGNED`.
+ *
+ * # Safety
+ * `sim` is NULL or a handle from `tapsim_dmd_create` / `tapsim_dmd_init` not yet destroyed, used
+ * by no other thread.
+ */
+tapsim_status tapsim_dmd_destroy(struct tapsim_dmd *sim);
+
+/**
+ * Starts a pour: N centers placed at random without overlap, at rest, the floor at rest at 0, all
+ * contact history cleared; then the bed falls and settles (friction `pour_friction`) until the
+ * kinetic energy per particle is below `settle_energy`, or `max_pour_steps`. The tap count is
+ * reset. Run it with `tapsim_dmd_advance`; `progress` (may be NULL) receives the progress so far.
+ *
+ * # Errors
+ * `TAPSIM_ERR_BUSY` while another operation runs; `TAPSIM_ERR_CAPACITY` (the spheres cannot be
+ * placed within `pour_attempts` tries each); handle errors (`TAPSIM_ERR_NULL`,
+ * `TAPSIM_ERR_BAD_HANDLE`, `TAPSIM_ERR_POISONED`, `TAPSIM_ERR_MISALIGNED`);
+ * `TAPSIM_ERR_ALIASED` if `progress` lies inside the simulation's storage.
+ *
+ * # Safety
+ * `sim` is NULL or a live handle used by no other thread; `progress` is NULL or writable.
+ */
+tapsim_status tapsim_dmd_begin_pour(struct tapsim_dmd *sim, struct tapsim_dmd_progress *progress);
+
+/**
+ * Starts the configured half-sine tap (`tap_amplitude`, `tap_duration`, `tap_rest`): for steps
+ * k = 1 ..= round((τ + t_r)/Δt) the floor is at `a sin(π kΔt/τ)` while kΔt ≤ τ and at rest at
+ * 0 after. Run it with `tapsim_dmd_advance`; `progress` (may be NULL) receives the progress.
+ *
+ * # Errors
+ * `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY` (nothing poured or imported yet),
+ * `TAPSIM_ERR_INVALID_ARGUMENT` (the floor is not at rest at 0); handle errors as
+ * `tapsim_dmd_begin_pour`.
+ *
+ * # Safety
+ * As `tapsim_dmd_begin_pour`.
+ */
+tapsim_status tapsim_dmd_begin_tap(struct tapsim_dmd *sim,
+                                   struct tapsim_dmd_progress *progress);
+
+/**
+ * Starts a free run of `steps` steps with the floor held where it is, at rest. Run it with
+ * `tapsim_dmd_advance`.
+ *
+ * # Errors
+ * `TAPSIM_ERR_INVALID_ARGUMENT` (0 steps), `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY`; handle errors
+ * as `tapsim_dmd_begin_pour`.
+ *
+ * # Safety
+ * As `tapsim_dmd_begin_pour`.
+ */
+tapsim_status tapsim_dmd_begin_run(struct tapsim_dmd *sim,
+                                   uint64_t steps,
+                                   struct tapsim_dmd_progress *progress);
+
+/**
+ * Runs the pour, tap or run in progress for at most `budget` time steps and writes the progress
+ * to `*progress` (may be NULL). Call it from a host's main loop until `progress.done` is 1: any
+ * slicing gives bit-identical results to the blocking `tapsim_dmd_pour` / `tapsim_dmd_tap`.
+ *
+ * # Errors
+ * `TAPSIM_ERR_INVALID_ARGUMENT` (budget 0), `TAPSIM_ERR_IDLE` (nothing in progress),
+ * `TAPSIM_ERR_CAPACITY` (a step would overflow a particle's contact slots: the simulation stays
+ * just before that step, the operation still open); handle errors as `tapsim_dmd_begin_pour`.
+ *
+ * # Safety
+ * As `tapsim_dmd_begin_pour`.
+ */
+tapsim_status tapsim_dmd_advance(struct tapsim_dmd *sim,
+                                 uint64_t budget,
+                                 struct tapsim_dmd_progress *progress);
+
+/**
+ * Stops the operation in progress (outcome `TAPSIM_OUTCOME_CAPPED`); the bed stays as it is, the
+ * floor where it is, at rest. Does nothing when idle.
+ *
+ * # Errors
+ * Handle errors as `tapsim_dmd_begin_pour`.
+ *
+ * # Safety
+ * `sim` is NULL or a live handle used by no other thread.
+ */
+tapsim_status tapsim_dmd_cancel(struct tapsim_dmd *sim);
+
+/**
+ * Pours and settles, blocking until done; `progress` (may be NULL) receives the final progress:
+ * check its `outcome` (`TAPSIM_OUTCOME_SETTLED` or `TAPSIM_OUTCOME_CAPPED`).
+ *
+ * # Errors
+ * As `tapsim_dmd_begin_pour` and `tapsim_dmd_advance`.
+ *
+ * # Safety
+ * As `tapsim_dmd_begin_pour`.
+ */
+tapsim_status tapsim_dmd_pour(struct tapsim_dmd *sim, struct tapsim_dmd_progress *progress);
+
+/**
+ * Runs one configured tap (lift and rest), blocking until done; `progress` (may be NULL)
+ * receives the final progress.
+ *
+ * # Errors
+ * As `tapsim_dmd_begin_tap` and `tapsim_dmd_advance`.
+ *
+ * # Safety
+ * As `tapsim_dmd_begin_pour`.
+ */
+tapsim_status tapsim_dmd_tap(struct tapsim_dmd *sim, struct tapsim_dmd_progress *progress);
+
+/**
+ * Measures the bed (O(N)) into `*measures` (required): the shared bed measures (v, global v,
+ * H_s, ⟨Nc⟩) plus kinetic, rotational and elastic energy, contacts, floor contacts, maximum
+ * overlap, the floor and its phase, and the time.
+ *
+ * # Errors
+ * `TAPSIM_ERR_EMPTY` before a pour or import; `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`,
+ * `TAPSIM_ERR_ALIASED`; handle errors as `tapsim_dmd_begin_pour`.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `measures` is NULL or writable.
+ */
+tapsim_status tapsim_dmd_measure(struct tapsim_dmd *sim, struct tapsim_dmd_measures *measures);
+
+/**
+ * Writes to `*len` the number of bins the density profile at bin width `bin` (in d) needs.
+ *
+ * # Errors
+ * `TAPSIM_ERR_INVALID_ARGUMENT` (`bin`), `TAPSIM_ERR_EMPTY`; `TAPSIM_ERR_NULL`,
+ * `TAPSIM_ERR_ALIASED`; handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `len` is NULL or writable.
+ */
+tapsim_status tapsim_dmd_profile_len(struct tapsim_dmd *sim, double bin, size_t *len);
+
+/**
+ * Density profile n̄(y/d): the fraction of all centers in each bin `[k bin, (k + 1) bin)` of y/d
+ * (bin width in d), written to `out[0 .. *written]`. `out` holds `len` doubles;
+ * `tapsim_dmd_profile_len` says how many are needed. Nothing is written on error.
+ *
+ * # Errors
+ * `TAPSIM_ERR_BUFFER_TOO_SMALL`, `TAPSIM_ERR_INVALID_ARGUMENT`, `TAPSIM_ERR_EMPTY`;
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`; handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `out` is NULL or writable for `len` doubles; `written` is
+ * NULL or writable.
+ */
+tapsim_status tapsim_dmd_profile(struct tapsim_dmd *sim,
+                                 double bin,
+                                 double *out,
+                                 size_t len,
+                                 size_t *written);
+
+/**
+ * Copies the per-sphere vectors `which` (`TAPSIM_DMD_POSITIONS`, `_VELOCITIES`,
+ * `_ANGULAR_VELOCITIES`, `_FORCES`) to `out` as x0, y0, z0, x1, … and writes the number of
+ * doubles written (3 N) to `*written`. `out` holds `len` doubles.
+ *
+ * # Errors
+ * `TAPSIM_ERR_UNKNOWN_ENUM` (`which`), `TAPSIM_ERR_BUFFER_TOO_SMALL`; `TAPSIM_ERR_NULL`,
+ * `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`; handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `out` is NULL or writable for `len` doubles; `written` is
+ * NULL or writable.
+ */
+tapsim_status tapsim_dmd_get_vectors(struct tapsim_dmd *sim,
+                                     uint32_t which,
+                                     double *out,
+                                     size_t len,
+                                     size_t *written);
+
+/**
+ * Replaces the bed: `len / 3` centers (m), velocities (m/s) and angular velocities (rad/s), each
+ * array x0, y0, z0, x1, … of exactly `len` = 3 N doubles. All contact history is dropped;
+ * touching spheres start fresh contacts at their current overlap. Each center needs
+ * 0 ≤ x < box_x d, 0 ≤ z < box_z d and y at or above the floor. Nothing changes on error.
+ *
+ * # Errors
+ * `TAPSIM_ERR_WRONG_LENGTH`, `TAPSIM_ERR_NOT_FINITE`, `TAPSIM_ERR_OUTSIDE_BOX`,
+ * `TAPSIM_ERR_CAPACITY`, `TAPSIM_ERR_BUSY`; `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`,
+ * `TAPSIM_ERR_ALIASED`; handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `positions`, `velocities` and `angular` are NULL or
+ * readable for `len` doubles each.
+ */
+tapsim_status tapsim_dmd_set_state(struct tapsim_dmd *sim,
+                                   const double *positions,
+                                   const double *velocities,
+                                   const double *angular,
+                                   size_t len);
+
+/**
+ * Replaces velocities (m/s) and angular velocities (rad/s), `len` = 3 N doubles each, keeping
+ * positions, contact history and forces.
+ *
+ * # Errors
+ * `TAPSIM_ERR_WRONG_LENGTH`, `TAPSIM_ERR_NOT_FINITE`, `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY`;
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`; handle errors.
+ *
+ * # Safety
+ * As `tapsim_dmd_set_state` for `velocities` and `angular`.
+ */
+tapsim_status tapsim_dmd_set_velocities(struct tapsim_dmd *sim,
+                                        const double *velocities,
+                                        const double *angular,
+                                        size_t len);
+
+/**
+ * Writes the simulation's configuration (as given at creation, `struct_size` and `magic` set) to
+ * `*config` (required).
+ *
+ * # Errors
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_ALIASED`; handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `config` is NULL or writable.
+ */
+tapsim_status tapsim_dmd_get_config(struct tapsim_dmd *sim, struct tapsim_dmd_config *config);
+
+/**
+ * Writes to `*dt` the time step Δt in s (the configured one, or t_c/50).
+ *
+ * # Errors
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`; handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `dt` is NULL or writable.
+ */
+tapsim_status tapsim_dmd_time_step(struct tapsim_dmd *sim, double *dt);
+
+/**
+ * Writes to `*hash` the state hash: FNV-1a 64 over the bits of everything that decides the
+ * simulation's future (configuration digest, the random stream, the floor, counters, the
+ * operation in progress, every sphere's position, velocity, angular velocity, force and torque,
+ * and the contact history), in the order the kernel documents (`Dmd::state_hash`). Equal hashes
+ * mean equal futures; a restored snapshot has the hash of the state it was written from.
+ *
+ * # Errors
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED` (`hash`); handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `hash` is NULL or writable.
+ */
+tapsim_status tapsim_dmd_state_hash(struct tapsim_dmd *sim, uint64_t *hash);
+
+/**
+ * Writes to `*size` the bytes a snapshot of the current state takes
+ * (`192 + 128 N + 60 P + 56 F`, P pair contacts, F floor contacts): the `len`
+ * `tapsim_dmd_snapshot_write` needs now. At most `tapsim_dmd_snapshot_max_size`.
+ *
+ * # Errors
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED` (`size`); handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `size` is NULL or writable.
+ */
+tapsim_status tapsim_dmd_snapshot_size(struct tapsim_dmd *sim, size_t *size);
+
+/**
+ * Writes to `*size` the largest snapshot a simulation of `config` can write (every contact slot
+ * in use: `192 + (184 + 60 contact_capacity) N` bytes). A pure function of the configuration.
+ *
+ * # Errors
+ * As `tapsim_dmd_storage_size`.
+ *
+ * # Safety
+ * `config` as in `tapsim_dmd_storage_size`; `size` is NULL or writable.
+ */
+tapsim_status tapsim_dmd_snapshot_max_size(const struct tapsim_dmd_config *config, size_t *size);
+
+/**
+ * Writes a snapshot of the whole state (contact history included) into `out[0 .. *written]`
+ * (`out` holds `len` bytes). Works at any time, also mid-pour or mid-tap: reading it back (here,
+ * in another simulation or in another process) continues exactly as this one would, bit for bit.
+ * Versioned, little-endian, checksummed (FNV-1a 64), engine tag 2. Nothing is written on error.
+ *
+ * # Errors
+ * `TAPSIM_ERR_BUFFER_TOO_SMALL` (`len`), `TAPSIM_ERR_INVALID_ARGUMENT` (`len` too large);
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`; handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `out` is NULL or writable for `len` bytes; `written` is
+ * NULL or writable.
+ */
+tapsim_status tapsim_dmd_snapshot_write(struct tapsim_dmd *sim,
+                                        uint8_t *out,
+                                        size_t len,
+                                        size_t *written);
+
+/**
+ * Replaces the whole state of `sim` with the snapshot in `bytes` (exactly the `len` bytes
+ * `tapsim_dmd_snapshot_write` wrote) of a compatible configuration (every field equal except
+ * `seed` and `stream`, which come from the snapshot). An operation in progress in the snapshot
+ * continues on the next `tapsim_dmd_advance`; one in progress in `sim` is replaced. Everything is
+ * checked before anything changes: a refused snapshot leaves `sim` exactly as it was.
+ *
+ * # Errors
+ * `TAPSIM_ERR_SNAPSHOT_TRUNCATED`, `TAPSIM_ERR_SNAPSHOT_CORRUPT`, `TAPSIM_ERR_SNAPSHOT_VERSION`,
+ * `TAPSIM_ERR_SNAPSHOT_INCOMPATIBLE` (another engine, e.g. an MC snapshot, or configuration);
+ * `TAPSIM_ERR_NULL`, `TAPSIM_ERR_INVALID_ARGUMENT`, `TAPSIM_ERR_ALIASED`; handle errors.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `bytes` is NULL or readable for `len` bytes.
+ */
+tapsim_status tapsim_dmd_snapshot_read(struct tapsim_dmd *sim, const uint8_t *bytes, size_t len);
 
 /**
  * The default configuration: the paper's bed (3456 spheres of diameter d = 1 in a 12 × 12 box,

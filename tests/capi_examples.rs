@@ -444,3 +444,53 @@ fn replay_golden_through_c_equals_rust() {
     );
     assert_eq!(snapshot, golden::SNAPSHOT, "{line}");
 }
+
+/// examples_c/dmd_tap.c: a small DMD bed poured and tapped through C prints the same steps, v and
+/// state hash as the same run through the Rust API.
+#[test]
+fn dmd_tap_equals_the_rust_run() {
+    use tapsim_kernel::dmd::{Dmd, DmdConfig, Outcome};
+    let exe = compile("dmd_tap", false, &[]);
+    let out = run(&exe, &["120", "2", "4"]);
+    let version = lines_starting(&out, "tapsim");
+    assert_eq!(version, [format!("tapsim {}", env!("CARGO_PKG_VERSION"))]);
+    let pour = lines_starting(&out, "pour");
+    assert_eq!(pour.len(), 1, "{out}");
+    assert_eq!(field(pour[0], "outcome"), "settled", "{out}");
+    let taps = lines_starting(&out, "tap");
+    assert_eq!(taps.len(), 2, "{out}");
+
+    let config = DmdConfig {
+        particles: 120,
+        box_x: 4.0,
+        box_z: 4.0,
+        ..DmdConfig::default()
+    };
+    let size = Dmd::storage_size(&config).unwrap();
+    let floats = Box::leak(vec![0.0f64; size.floats].into_boxed_slice());
+    let words = Box::leak(vec![0u32; size.words].into_boxed_slice());
+    let mut sim = Dmd::new(&config, tapsim_kernel::Storage { floats, words }).unwrap();
+    let p = sim.pour().unwrap();
+    assert_eq!(p.outcome, Outcome::Settled);
+    assert_eq!(field(pour[0], "steps"), p.steps.to_string());
+    let v = format!("{:.4}", sim.measure().unwrap().bed.bulk_fraction);
+    assert_eq!(field(pour[0], "v"), v);
+    for (k, line) in taps.iter().enumerate() {
+        let p = sim.tap().unwrap();
+        let m = sim.measure().unwrap();
+        assert_eq!(field(line, "tap"), (k + 1).to_string(), "{line}");
+        assert_eq!(field(line, "steps"), p.steps.to_string(), "{line}");
+        assert_eq!(
+            field(line, "v"),
+            format!("{:.4}", m.bed.bulk_fraction),
+            "{line}"
+        );
+        let v: f64 = field(line, "v").parse().unwrap();
+        assert!((0.5..0.7).contains(&v), "v = {v} in {line}");
+        assert_eq!(hex(field(line, "hash")), sim.state_hash(), "{line}");
+    }
+    assert!(
+        out.contains(&format!("done taps 2 hash 0x{:016x}", sim.state_hash())),
+        "{out}"
+    );
+}

@@ -6,8 +6,7 @@
 //! `Result<(), tapsim_status>` into a plain status. A test greps that every exported function
 //! starts with this macro.
 
-use crate::mc::{tapsim_mc, Handle};
-use crate::ptr;
+use crate::ptr::{self, Kind};
 use crate::status::{tapsim_status, TAPSIM_ERR_PANIC, TAPSIM_OK};
 
 /// Wraps the body of an exported function. Three forms:
@@ -16,18 +15,28 @@ use crate::status::{tapsim_status, TAPSIM_ERR_PANIC, TAPSIM_OK};
 /// - `ffi_boundary!(sim = ptr, |handle| { ... })`: the same, on a live simulation: the handle is
 ///   checked (NULL, alignment, liveness, poisoning) before the body runs, and poisoned if the body
 ///   panics.
+/// - `ffi_boundary!(dmd = ptr, |handle| { ... })`: the same on a DMD simulation.
 /// - `ffi_boundary!(fallback = value, { ... })`: a body returning a plain value; `value` on panic.
 macro_rules! ffi_boundary {
     (fallback = $fallback:expr, $body:block) => {
         $crate::boundary::guard(|| $body, $fallback)
     };
+    (dmd = $sim:expr, |$handle:ident| $body:block) => {{
+        let body =
+            |$handle: &mut $crate::dmd::Handle| -> Result<(), $crate::status::tapsim_status> {
+                $body
+            };
+        // SAFETY: the exported function's contract: `sim` is NULL or points at a simulation made
+        // by tapsim_dmd_init or tapsim_dmd_create that is still live.
+        unsafe { $crate::boundary::guard_sim::<$crate::dmd::Handle>($sim, body) }
+    }};
     (sim = $sim:expr, |$handle:ident| $body:block) => {{
         let body = |$handle: &mut $crate::mc::Handle| -> Result<(), $crate::status::tapsim_status> {
             $body
         };
         // SAFETY: the exported function's contract: `sim` is NULL or points at a simulation made
         // by tapsim_mc_init or tapsim_mc_create that is still live.
-        unsafe { $crate::boundary::guard_sim($sim, body) }
+        unsafe { $crate::boundary::guard_sim::<$crate::mc::Handle>($sim, body) }
     }};
     ($body:block) => {
         $crate::boundary::guard(
@@ -67,14 +76,14 @@ pub(crate) fn status(result: Result<(), tapsim_status>) -> tapsim_status {
 /// # Safety
 /// `sim` is NULL or points at a simulation made by `tapsim_mc_init` / `tapsim_mc_create` that is
 /// still live and not used by another thread during the call.
-pub(crate) unsafe fn guard_sim(
-    sim: *mut tapsim_mc,
-    body: impl FnOnce(&mut Handle) -> Result<(), tapsim_status>,
+pub(crate) unsafe fn guard_sim<H: Kind>(
+    sim: *mut H::Opaque,
+    body: impl FnOnce(&mut H) -> Result<(), tapsim_status>,
 ) -> tapsim_status {
     guard(
         || {
             // SAFETY: the caller's contract.
-            let handle: *mut Handle = match unsafe { ptr::handle(sim) } {
+            let handle: *mut H = match unsafe { ptr::handle::<H>(sim) } {
                 Ok(handle) => handle,
                 Err(status) => return status,
             };
@@ -83,7 +92,7 @@ pub(crate) unsafe fn guard_sim(
                 Some(result) => status(result),
                 None => {
                     // SAFETY: the borrow given to `body` ended with the panic.
-                    unsafe { (*handle).poisoned = true };
+                    unsafe { (*handle).poison() };
                     TAPSIM_ERR_PANIC
                 }
             }

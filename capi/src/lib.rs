@@ -7,6 +7,8 @@
 //!
 //! - [`mc`]: the exported `tapsim_mc_*` functions, one thin body each over the kernel's
 //!   [`tapsim_kernel::mc::Mc`].
+//! - [`dmd`]: the exported `tapsim_dmd_*` functions over [`tapsim_kernel::dmd::Dmd`], with the
+//!   same conventions.
 //! - [`types`]: the flat C structs (`tapsim_mc_config`, `tapsim_mc_progress`, `tapsim_mc_measures`,
 //!   `tapsim_mc_info`) and the integer constants that stand for Rust enums; checked conversions.
 //! - [`status`]: `tapsim_status`, one stable value per reason a call is refused.
@@ -38,11 +40,13 @@ mod abort;
 mod boundary;
 mod ptr;
 
+pub mod dmd;
 pub mod mc;
 pub mod status;
 pub mod types;
 pub mod version;
 
+pub use dmd::tapsim_dmd;
 pub use mc::tapsim_mc;
 pub use status::*;
 pub use types::*;

@@ -41,9 +41,20 @@ pub(crate) struct Handle {
     mc: Mc<'static>,
 }
 
+impl ptr::Kind for Handle {
+    type Opaque = tapsim_mc;
+    const MAGIC: u32 = HANDLE_MAGIC;
+    fn poisoned(&self) -> bool {
+        self.poisoned
+    }
+    fn poison(&mut self) {
+        self.poisoned = true;
+    }
+}
+
 /// The byte layout a configuration needs.
 fn layout(config: &McConfig) -> Result<Layout, tapsim_status> {
-    Layout::new(Mc::storage_size(config).map_err(from_error)?)
+    Layout::new::<Handle>(Mc::storage_size(config).map_err(from_error)?)
 }
 
 /// The kernel's error as a status.
@@ -249,7 +260,7 @@ pub unsafe extern "C" fn tapsim_mc_destroy(sim: *mut tapsim_mc) -> tapsim_status
             return Ok(());
         }
         // SAFETY: the function's contract.
-        let handle = unsafe { ptr::live_handle(sim) }?;
+        let handle = unsafe { ptr::live_handle::<Handle>(sim) }?;
         if !handle.owned {
             return Err(TAPSIM_ERR_NOT_OWNED);
         }

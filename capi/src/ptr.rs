@@ -6,19 +6,38 @@
 
 use core::ffi::c_void;
 use core::mem::{align_of, size_of};
-use core::ptr::{addr_of, NonNull};
+use core::ptr::NonNull;
 
-use crate::mc::{tapsim_mc, Handle, HANDLE_MAGIC};
 use crate::status::*;
-use crate::types::{tapsim_mc_config, TAPSIM_MC_CONFIG_MAGIC, TAPSIM_STORAGE_ALIGN};
+use crate::types::TAPSIM_STORAGE_ALIGN;
 use tapsim_kernel::{Storage, StorageSize};
+
+/// What every engine's handle provides to the shared checks: a `repr(C)` struct whose first field
+/// is its `u32` magic, and a poisoned flag.
+pub(crate) trait Kind: Sized {
+    /// The opaque C type a handle is published as.
+    type Opaque;
+    /// The value of the first field while the handle is live.
+    const MAGIC: u32;
+    /// Whether a call panicked on this simulation.
+    fn poisoned(&self) -> bool;
+    /// Marks the simulation as poisoned.
+    fn poison(&mut self);
+}
+
+/// A flat C configuration struct: `repr(C)`, `struct_size: usize` its first field.
+pub(crate) trait ConfigKind: Sized {
+    /// The magic of this version.
+    const MAGIC: u32;
+    /// The struct's `magic` field.
+    fn magic(&self) -> u32;
+}
 
 // The buffer need only be aligned for doubles; the handle (whose PCG state is a u128) may need
 // more, so it sits at the first address of the buffer aligned for it and the layout counts the
 // padding that can take.
 const _: () = assert!(align_of::<f64>() <= TAPSIM_STORAGE_ALIGN);
 const _: () = assert!(align_of::<u32>() <= TAPSIM_STORAGE_ALIGN);
-const _: () = assert!(align_of::<Handle>().is_multiple_of(TAPSIM_STORAGE_ALIGN));
 
 /// A byte range that caller buffers must not overlap (a simulation's storage), or none.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -123,24 +142,23 @@ pub(crate) unsafe fn output_slice<'a, T>(
     Ok(unsafe { core::slice::from_raw_parts_mut(nn.as_ptr(), len) })
 }
 
-/// A configuration made by `tapsim_mc_config_default` of this version.
+/// A configuration made by `tapsim_mc_config_default` (or `tapsim_dmd_config_default`) of this
+/// version.
 ///
 /// # Safety
 /// `p` is NULL or valid for reads of at least its own `struct_size` bytes.
-pub(crate) unsafe fn config<'a>(
-    p: *const tapsim_mc_config,
-) -> Result<&'a tapsim_mc_config, tapsim_status> {
+pub(crate) unsafe fn config<'a, C: ConfigKind>(p: *const C) -> Result<&'a C, tapsim_status> {
     // Only the first field is read before its size is known: a stale, shorter struct is never
     // read past its end.
     let nn = check(p, size_of::<usize>(), &Region::NONE)?;
-    // SAFETY: `struct_size` is the first field of every version of the struct.
-    let size = unsafe { addr_of!((*nn.as_ptr()).struct_size).read() };
-    if size != size_of::<tapsim_mc_config>() {
+    // SAFETY: `struct_size` is the first field of every version of the `repr(C)` struct.
+    let size = unsafe { nn.as_ptr().cast::<usize>().read() };
+    if size != size_of::<C>() {
         return Err(TAPSIM_ERR_CONFIG_VERSION);
     }
     // SAFETY: the struct is as large as this version's; every bit pattern of its fields is valid.
     let config = unsafe { &*nn.as_ptr() };
-    if config.magic != TAPSIM_MC_CONFIG_MAGIC {
+    if config.magic() != C::MAGIC {
         return Err(TAPSIM_ERR_CONFIG_VERSION);
     }
     Ok(config)
@@ -151,11 +169,13 @@ pub(crate) unsafe fn config<'a>(
 /// # Safety
 /// `p` is NULL or points at memory valid for reads of a `u32`; if that holds the live magic, at a
 /// simulation made by `tapsim_mc_init` / `tapsim_mc_create`, used by no one else during the call.
-pub(crate) unsafe fn live_handle<'a>(p: *mut tapsim_mc) -> Result<&'a mut Handle, tapsim_status> {
-    let nn = check(p.cast::<Handle>(), size_of::<u32>(), &Region::NONE)?;
+pub(crate) unsafe fn live_handle<'a, H: Kind>(
+    p: *mut H::Opaque,
+) -> Result<&'a mut H, tapsim_status> {
+    let nn = check(p.cast::<H>(), size_of::<u32>(), &Region::NONE)?;
     // SAFETY: `magic` is the first field of the `repr(C)` handle; read alone before anything else.
-    let magic = unsafe { addr_of!((*nn.as_ptr()).magic).read() };
-    if magic != HANDLE_MAGIC {
+    let magic = unsafe { nn.as_ptr().cast::<u32>().read() };
+    if magic != H::MAGIC {
         return Err(TAPSIM_ERR_BAD_HANDLE);
     }
     // SAFETY: the magic says it is a handle we wrote; the caller guarantees exclusive use.
@@ -166,17 +186,17 @@ pub(crate) unsafe fn live_handle<'a>(p: *mut tapsim_mc) -> Result<&'a mut Handle
 ///
 /// # Safety
 /// As [`live_handle`].
-pub(crate) unsafe fn handle<'a>(p: *mut tapsim_mc) -> Result<&'a mut Handle, tapsim_status> {
+pub(crate) unsafe fn handle<'a, H: Kind>(p: *mut H::Opaque) -> Result<&'a mut H, tapsim_status> {
     // SAFETY: the caller's contract.
-    let handle = unsafe { live_handle(p) }?;
-    if handle.poisoned {
+    let handle = unsafe { live_handle::<H>(p) }?;
+    if handle.poisoned() {
         return Err(TAPSIM_ERR_POISONED);
     }
     Ok(handle)
 }
 
 /// The C name of a handle.
-pub(crate) fn publish(handle: NonNull<Handle>) -> *mut tapsim_mc {
+pub(crate) fn publish<H: Kind>(handle: NonNull<H>) -> *mut H::Opaque {
     handle.as_ptr().cast()
 }
 
@@ -196,15 +216,16 @@ pub(crate) struct Layout {
 
 impl Layout {
     /// The layout for kernel storage `size`: handle, then floats, then words, each aligned.
-    pub(crate) fn new(size: StorageSize) -> Result<Layout, tapsim_status> {
+    pub(crate) fn new<H: Kind>(size: StorageSize) -> Result<Layout, tapsim_status> {
+        const { assert!(align_of::<H>().is_multiple_of(TAPSIM_STORAGE_ALIGN)) };
         let round = |n: usize| n.div_ceil(TAPSIM_STORAGE_ALIGN) * TAPSIM_STORAGE_ALIGN;
-        let floats_at = round(size_of::<Handle>());
+        let floats_at = round(size_of::<H>());
         let words_at = size
             .floats
             .checked_mul(size_of::<f64>())
             .and_then(|b| b.checked_add(floats_at))
             .ok_or(TAPSIM_ERR_CAPACITY)?;
-        let slack = align_of::<Handle>() - TAPSIM_STORAGE_ALIGN;
+        let slack = align_of::<H>() - TAPSIM_STORAGE_ALIGN;
         let total = size
             .words
             .checked_mul(size_of::<u32>())
@@ -224,8 +245,8 @@ impl Layout {
 }
 
 /// A caller buffer carved by a [`Layout`]: where the handle goes and the kernel's storage.
-pub(crate) struct Carved {
-    pub(crate) handle: NonNull<Handle>,
+pub(crate) struct Carved<H> {
+    pub(crate) handle: NonNull<H>,
     /// Bytes from the buffer's start to the handle.
     pub(crate) offset: usize,
     pub(crate) storage: Storage<'static>,
@@ -263,15 +284,15 @@ pub(crate) fn buffer_region(
 /// # Safety
 /// `buffer` is NULL or valid for reads and writes of `len` bytes, and stays valid and otherwise
 /// unused for as long as the simulation made in it is used.
-pub(crate) unsafe fn carve(
+pub(crate) unsafe fn carve<H: Kind>(
     buffer: *mut c_void,
     len: usize,
     layout: &Layout,
-) -> Result<Carved, tapsim_status> {
+) -> Result<Carved<H>, tapsim_status> {
     let region = buffer_region(buffer, len, layout)?;
     let start = NonNull::new(buffer.cast::<u8>()).ok_or(TAPSIM_ERR_NULL)?;
     let offset =
-        (start.as_ptr() as usize).next_multiple_of(align_of::<Handle>()) - start.as_ptr() as usize;
+        (start.as_ptr() as usize).next_multiple_of(align_of::<H>()) - start.as_ptr() as usize;
     debug_assert!(offset <= layout.slack);
     // SAFETY: every piece lies inside the checked `layout.total` bytes (the padding is at most
     // `slack`), each aligned (the handle to its own alignment, the arrays to 8 after it); zeroed
@@ -283,7 +304,7 @@ pub(crate) unsafe fn carve(
         floats.write_bytes(0, layout.floats);
         words.write_bytes(0, layout.words);
         Ok(Carved {
-            handle: base.cast::<Handle>(),
+            handle: base.cast::<H>(),
             offset,
             storage: Storage {
                 floats: core::slice::from_raw_parts_mut(floats, layout.floats),
@@ -295,7 +316,7 @@ pub(crate) unsafe fn carve(
 }
 
 /// Writes a new handle into its place in a carved buffer.
-pub(crate) fn install(carved_handle: NonNull<Handle>, handle: Handle) -> *mut tapsim_mc {
+pub(crate) fn install<H: Kind>(carved_handle: NonNull<H>, handle: H) -> *mut H::Opaque {
     // SAFETY: `carve` checked the place: inside the buffer, aligned, not overlapping the storage.
     unsafe { carved_handle.as_ptr().write(handle) };
     publish(carved_handle)
@@ -332,7 +353,7 @@ pub(crate) unsafe fn free(p: *mut c_void, bytes: usize) {
 /// # Safety
 /// As [`free`], for the handle's buffer.
 #[cfg(feature = "std")]
-pub(crate) unsafe fn free_handle(sim: *mut tapsim_mc, offset: usize, bytes: usize) {
+pub(crate) unsafe fn free_handle<O>(sim: *mut O, offset: usize, bytes: usize) {
     // SAFETY: the handle was placed `offset` bytes into the allocation.
     unsafe { free(sim.cast::<u8>().sub(offset).cast(), bytes) }
 }

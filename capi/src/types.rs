@@ -1,6 +1,10 @@
 //! The flat C structs and the integer constants that stand for the kernel's enums, with checked
 //! conversions both ways.
 
+use tapsim_kernel::dmd::{
+    DmdConfig, FloorPhase, HalfSine, Measures as DmdMeasures, Operation as DmdOperation,
+    Outcome as DmdOutcome, Progress as DmdProgress,
+};
 use tapsim_kernel::mc::{
     LateralAmplitude, McConfig, Measures, Operation, Outcome, Progress, SettleRule, Tap,
 };
@@ -470,6 +474,13 @@ fn flag(value: u32) -> Result<bool, tapsim_status> {
     }
 }
 
+impl crate::ptr::ConfigKind for tapsim_mc_config {
+    const MAGIC: u32 = TAPSIM_MC_CONFIG_MAGIC;
+    fn magic(&self) -> u32 {
+        self.magic
+    }
+}
+
 impl tapsim_mc_config {
     /// The C form of a kernel configuration, with `struct_size` and `magic` set.
     pub(crate) fn from_kernel(c: &McConfig) -> Self {
@@ -633,9 +644,404 @@ impl From<Measures> for tapsim_mc_measures {
     }
 }
 
+// ---- DMD ------------------------------------------------------------------------------------
+
+/// The value of `tapsim_dmd_config.magic` set by `tapsim_dmd_config_default()`. Changes whenever
+/// the struct's meaning changes, so a struct from another version is refused.
+pub const TAPSIM_DMD_CONFIG_MAGIC: u32 = 0x5444_0001;
+
+/// Operation (DMD): a host-given floor path (Rust API only so far).
+pub const TAPSIM_OPERATION_PATH: u32 = 4;
+/// Operation (DMD): a free run with the floor at rest.
+pub const TAPSIM_OPERATION_RUN: u32 = 5;
+/// Outcome (DMD): a pour whose kinetic energy per particle fell below `settle_energy`.
+pub const TAPSIM_OUTCOME_SETTLED: u32 = 6;
+/// Outcome (DMD): a tap or run that completed its steps.
+pub const TAPSIM_OUTCOME_DONE: u32 = 7;
+
+/// Floor phase (DMD): at rest (outside a tap, or in a tap's rest).
+pub const TAPSIM_FLOOR_REST: u32 = 0;
+/// Floor phase (DMD): in the half sine of a tap.
+pub const TAPSIM_FLOOR_LIFT: u32 = 1;
+/// Floor phase (DMD): following a host-given path.
+pub const TAPSIM_FLOOR_HOST: u32 = 2;
+
+/// Configuration of a soft-sphere DMD simulation, in SI units (m, kg, s) except the box sides and
+/// the lengths of the measures, which are in sphere diameters d.
+///
+/// Always start from `tapsim_dmd_config_default()` (the paper's preset: 3456 acrylic spheres of
+/// 25.6 mm in a 12 d × 12 d box, the paper's half-sine tap) and change the fields you need: it
+/// sets `struct_size` and `magic`, without which the struct is refused
+/// (`TAPSIM_ERR_CONFIG_VERSION`). Out-of-range values are refused with `TAPSIM_ERR_INVALID_CONFIG`
+/// (`tapsim_dmd_config_field` says which) or `TAPSIM_ERR_BOX_TOO_SMALL`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct tapsim_dmd_config {
+    /// `sizeof(tapsim_dmd_config)`, set by `tapsim_dmd_config_default()`. Do not change.
+    pub struct_size: usize,
+    /// `TAPSIM_DMD_CONFIG_MAGIC`, set by `tapsim_dmd_config_default()`. Do not change.
+    pub magic: u32,
+    /// Number of spheres N. Default 3456. Range 1 to 2^24.
+    pub particles: u32,
+    /// Periodic box side along x, in sphere diameters d (not metres). Default 12. At least 3 (1 + skin).
+    pub box_x: f64,
+    /// Periodic box side along z, in d. Default 12.
+    pub box_z: f64,
+    /// Sphere diameter d, in m. Default 0.0256 (25.6 mm). In [1e-9, 1e3].
+    pub diameter: f64,
+    /// Material density ρ, in kg/m³. Default 1200 (acrylic). > 0.
+    pub density: f64,
+    /// Gravity g, in m/s². Default 9.81. Finite, ≥ 0 (0 switches it off).
+    pub gravity: f64,
+    /// Loading stiffness K1 of the Walton–Braun normal spring, in N/m. Default 2.8e5. > 0.
+    pub stiffness: f64,
+    /// Restitution e = sqrt(K1/K2), in (0, 1]: the unloading stiffness is K2 = K1/e². Default 0.9.
+    pub restitution: f64,
+    /// Initial tangential stiffness over K1, K_T0/K1. Default 0.8. ≥ 0.
+    pub tangential_ratio: f64,
+    /// Sliding friction μ between spheres. Default 0.1. ≥ 0.
+    pub friction: f64,
+    /// Sliding friction μ between spheres and the floor. Default 0.1. ≥ 0.
+    pub floor_friction: f64,
+    /// Friction used during a pour, for pairs and the floor alike. Default 0.1. ≥ 0. A larger value pours looser beds (μ = 0.1 pours to v ≈ 0.62, denser than the paper's 0.568).
+    pub pour_friction: f64,
+    /// Normal dashpot ζ (fraction of critical). Default 0 (off, as in the paper). ≥ 0.
+    pub damping: f64,
+    /// Time step Δt, in s; 0 = automatic t_c/50 (t_c: pair collision time). Default 0. A Δt above t_c/10 is refused.
+    pub time_step: f64,
+    /// Amplitude a of the half-sine floor tap, in m. Default 8.97e-3 (a/d = 0.35, Γ = 2.03). In [0, 1e3].
+    pub tap_amplitude: f64,
+    /// Duration τ of the half sine, in s. Default 1/15. In (0, 1e6].
+    pub tap_duration: f64,
+    /// Rest t_r after the half sine, floor at rest at 0, in s. Default 0.3. In [0, 1e6].
+    pub tap_rest: f64,
+    /// A pour has settled when the kinetic energy per particle is below this, in m g d. Default 1e-5 (a settled bed rings at ≈ 2e-6). > 0.
+    pub settle_energy: f64,
+    /// Packing fraction of the random placement that starts a pour. Default 0.25. In (0, 0.3].
+    pub pour_fraction: f64,
+    /// Verlet skin, in d. Default 0.1. In [0, 1]; 0 = search the cells every step. Results do not depend on it.
+    pub skin: f64,
+    /// Height covered by the cell grid, in d; 0 = automatic (placement height + 2 d). Default 0.
+    pub grid_height: f64,
+    /// Bulk slab of the measures: `[margin, H_s − margin]`, in d. Default 2. ≥ 0.
+    pub slab_margin: f64,
+    /// The measures' ⟨Nc⟩ counts distances ≤ d (1 + ε): this is ε. Default 0. In [0, 1].
+    pub contact_tolerance: f64,
+    /// Step cap of a pour: one reaching it ends as capped. Default 1e6 (≈ 8 s). ≥ 1.
+    pub max_pour_steps: u64,
+    /// Seed of the random stream (pour placement). Default 1.
+    pub seed: u64,
+    /// Stream of the seed: realization k of an ensemble uses stream k. Default 0.
+    pub stream: u64,
+    /// Steps between the kinetic-energy checks of a pour. Default 100. ≥ 1.
+    pub settle_interval: u32,
+    /// Placement attempts allowed per particle before a pour is refused. Default 1000. ≥ 1.
+    pub pour_attempts: u32,
+    /// Contact slots per particle, 1 to 64. Default 16. A step that would need more is refused (`TAPSIM_ERR_CAPACITY`).
+    pub contact_capacity: u32,
+    /// Neighbour-list entries per particle, 1 to 1024. Default 32.
+    pub neighbour_capacity: u32,
+}
+
+/// All zero: the fallback of `tapsim_dmd_config_default` should it ever panic (refused by every
+/// function, since `struct_size` is 0).
+pub(crate) const ZEROED_DMD_CONFIG: tapsim_dmd_config = tapsim_dmd_config {
+    struct_size: 0,
+    magic: 0,
+    particles: 0,
+    box_x: 0.0,
+    box_z: 0.0,
+    diameter: 0.0,
+    density: 0.0,
+    gravity: 0.0,
+    stiffness: 0.0,
+    restitution: 0.0,
+    tangential_ratio: 0.0,
+    friction: 0.0,
+    floor_friction: 0.0,
+    pour_friction: 0.0,
+    damping: 0.0,
+    time_step: 0.0,
+    tap_amplitude: 0.0,
+    tap_duration: 0.0,
+    tap_rest: 0.0,
+    settle_energy: 0.0,
+    pour_fraction: 0.0,
+    skin: 0.0,
+    grid_height: 0.0,
+    slab_margin: 0.0,
+    contact_tolerance: 0.0,
+    max_pour_steps: 0,
+    seed: 0,
+    stream: 0,
+    settle_interval: 0,
+    pour_attempts: 0,
+    contact_capacity: 0,
+    neighbour_capacity: 0,
+};
+
+impl crate::ptr::ConfigKind for tapsim_dmd_config {
+    const MAGIC: u32 = TAPSIM_DMD_CONFIG_MAGIC;
+    fn magic(&self) -> u32 {
+        self.magic
+    }
+}
+
+impl tapsim_dmd_config {
+    /// The C form of a kernel configuration, with `struct_size` and `magic` set.
+    pub(crate) fn from_kernel(c: &DmdConfig) -> Self {
+        tapsim_dmd_config {
+            struct_size: core::mem::size_of::<tapsim_dmd_config>(),
+            magic: TAPSIM_DMD_CONFIG_MAGIC,
+            particles: c.particles,
+            box_x: c.box_x,
+            box_z: c.box_z,
+            diameter: c.diameter,
+            density: c.density,
+            gravity: c.gravity,
+            stiffness: c.stiffness,
+            restitution: c.restitution,
+            tangential_ratio: c.tangential_ratio,
+            friction: c.friction,
+            floor_friction: c.floor_friction,
+            pour_friction: c.pour_friction,
+            damping: c.damping,
+            time_step: c.time_step,
+            tap_amplitude: c.tap.amplitude,
+            tap_duration: c.tap.duration,
+            tap_rest: c.tap.rest,
+            settle_energy: c.settle_energy,
+            pour_fraction: c.pour_fraction,
+            skin: c.skin,
+            grid_height: c.grid_height,
+            slab_margin: c.measure.slab_margin,
+            contact_tolerance: c.measure.contact_tolerance,
+            max_pour_steps: c.max_pour_steps,
+            seed: c.seed,
+            stream: c.stream,
+            settle_interval: c.settle_interval,
+            pour_attempts: c.pour_attempts,
+            contact_capacity: c.contact_capacity,
+            neighbour_capacity: c.neighbour_capacity,
+        }
+    }
+
+    /// The kernel configuration (ranges are the kernel's to check).
+    pub(crate) fn to_kernel(self) -> DmdConfig {
+        DmdConfig {
+            particles: self.particles,
+            box_x: self.box_x,
+            box_z: self.box_z,
+            diameter: self.diameter,
+            density: self.density,
+            gravity: self.gravity,
+            stiffness: self.stiffness,
+            restitution: self.restitution,
+            tangential_ratio: self.tangential_ratio,
+            friction: self.friction,
+            floor_friction: self.floor_friction,
+            pour_friction: self.pour_friction,
+            damping: self.damping,
+            time_step: self.time_step,
+            settle_energy: self.settle_energy,
+            pour_fraction: self.pour_fraction,
+            skin: self.skin,
+            grid_height: self.grid_height,
+            max_pour_steps: self.max_pour_steps,
+            seed: self.seed,
+            stream: self.stream,
+            settle_interval: self.settle_interval,
+            pour_attempts: self.pour_attempts,
+            contact_capacity: self.contact_capacity,
+            neighbour_capacity: self.neighbour_capacity,
+            tap: HalfSine {
+                amplitude: self.tap_amplitude,
+                duration: self.tap_duration,
+                rest: self.tap_rest,
+            },
+            measure: MeasureConfig {
+                slab_margin: self.slab_margin,
+                contact_tolerance: self.contact_tolerance,
+            },
+        }
+    }
+}
+
+/// Progress of a DMD pour, tap or run.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct tapsim_dmd_progress {
+    /// Time steps this call ran.
+    pub used: u64,
+    /// Steps of the operation so far.
+    pub steps: u64,
+    /// Time into the operation, in s (steps · Δt).
+    pub time: f64,
+    /// Kinetic energy per particle (translational + rotational) at the last check of a pour or at
+    /// the end of a tap or run, in m g d (in J when g = 0); 0 before any.
+    pub kinetic: f64,
+    /// `TAPSIM_OPERATION_*`.
+    pub operation: u32,
+    /// `TAPSIM_OUTCOME_*`: `RUNNING`, `SETTLED`, `CAPPED` (step cap, or cancelled) or `DONE`.
+    pub outcome: u32,
+    /// 1 once the operation has ended, else 0.
+    pub done: u32,
+}
+
+/// Measures of a DMD bed, in SI units: heights and slab bounds in m, energies in J.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct tapsim_dmd_measures {
+    /// Surface height H_s (mean of the column tops), in m.
+    pub surface_height: f64,
+    /// Bulk solids fraction v in the slab `[margin, H_s − margin]`.
+    pub bulk_fraction: f64,
+    /// Global solids fraction N V_sphere / (L_x L_z H_s).
+    pub global_fraction: f64,
+    /// Bottom of the bulk slab, in m.
+    pub slab_bottom: f64,
+    /// Top of the bulk slab, in m.
+    pub slab_top: f64,
+    /// ⟨Nc⟩: mean geometric contacts per sphere in the slab (distance ≤ d (1 + ε)).
+    pub coordination: f64,
+    /// Mean center height, in m.
+    pub mean_height: f64,
+    /// Translational kinetic energy ½ m Σ v², in J.
+    pub kinetic_translational: f64,
+    /// Rotational kinetic energy ½ I Σ ω², in J.
+    pub kinetic_rotational: f64,
+    /// Kinetic energy per particle, in m g d (in J when g = 0).
+    pub kinetic_per_particle: f64,
+    /// Elastic energy stored in the contacts (normal and tangential springs), in J.
+    pub elastic: f64,
+    /// Potential energy m g Σ y, in J.
+    pub potential: f64,
+    /// Overlapping sphere pairs per particle, 2 · pair_contacts / N.
+    pub contacts_per_particle: f64,
+    /// Force-bearing pairs per particle, 2 · force_bearing / N.
+    pub force_bearing_per_particle: f64,
+    /// Largest overlap of any contact (pairs and floor), in m.
+    pub max_overlap: f64,
+    /// Time since creation, in s.
+    pub time: f64,
+    /// Floor height now, in m.
+    pub floor_height: f64,
+    /// Floor velocity now, in m/s.
+    pub floor_velocity: f64,
+    /// Time into the current or last operation (the tap phase time during a tap), in s.
+    pub phase_time: f64,
+    /// Steps since creation.
+    pub steps: u64,
+    /// Taps begun since the last pour.
+    pub taps: u64,
+    /// Number of particles measured (N).
+    pub particles: u32,
+    /// Particles with centers in the bulk slab.
+    pub slab_particles: u32,
+    /// Sphere pairs overlapping (α > 0).
+    pub pair_contacts: u32,
+    /// Sphere pairs carrying a normal force.
+    pub force_bearing: u32,
+    /// Spheres overlapping the floor (α > 0).
+    pub floor_contacts: u32,
+    /// Spheres pressed on the floor (normal force > 0).
+    pub floor_force_bearing: u32,
+    /// `TAPSIM_FLOOR_*`: what the floor is doing.
+    pub floor_phase: u32,
+    /// `TAPSIM_OPERATION_*`: the current or last operation.
+    pub operation: u32,
+    /// `TAPSIM_OUTCOME_*`: its outcome.
+    pub outcome: u32,
+}
+
+fn dmd_operation(o: DmdOperation) -> u32 {
+    match o {
+        DmdOperation::None => TAPSIM_OPERATION_NONE,
+        DmdOperation::Pour => TAPSIM_OPERATION_POUR,
+        DmdOperation::Tap => TAPSIM_OPERATION_TAP,
+        DmdOperation::Path => TAPSIM_OPERATION_PATH,
+        DmdOperation::Run => TAPSIM_OPERATION_RUN,
+    }
+}
+
+fn dmd_outcome(o: DmdOutcome) -> u32 {
+    match o {
+        DmdOutcome::Running => TAPSIM_OUTCOME_RUNNING,
+        DmdOutcome::Settled => TAPSIM_OUTCOME_SETTLED,
+        DmdOutcome::Capped => TAPSIM_OUTCOME_CAPPED,
+        DmdOutcome::Done => TAPSIM_OUTCOME_DONE,
+    }
+}
+
+impl From<DmdProgress> for tapsim_dmd_progress {
+    fn from(p: DmdProgress) -> Self {
+        tapsim_dmd_progress {
+            used: p.used,
+            steps: p.steps,
+            time: p.time,
+            kinetic: p.kinetic,
+            operation: dmd_operation(p.operation),
+            outcome: dmd_outcome(p.outcome),
+            done: u32::from(p.done()),
+        }
+    }
+}
+
+impl tapsim_dmd_measures {
+    /// The C form of the kernel's measures.
+    pub(crate) fn new(m: &DmdMeasures) -> Self {
+        tapsim_dmd_measures {
+            surface_height: m.bed.surface_height,
+            bulk_fraction: m.bed.bulk_fraction,
+            global_fraction: m.bed.global_fraction,
+            slab_bottom: m.bed.slab_bottom,
+            slab_top: m.bed.slab_top,
+            coordination: m.bed.coordination,
+            mean_height: m.bed.mean_height,
+            kinetic_translational: m.kinetic_translational,
+            kinetic_rotational: m.kinetic_rotational,
+            kinetic_per_particle: m.kinetic_per_particle,
+            elastic: m.elastic,
+            potential: m.potential,
+            contacts_per_particle: m.contacts_per_particle,
+            force_bearing_per_particle: m.force_bearing_per_particle,
+            max_overlap: m.max_overlap,
+            time: m.time,
+            floor_height: m.floor.height,
+            floor_velocity: m.floor.velocity,
+            phase_time: m.phase_time,
+            steps: m.steps,
+            taps: m.taps,
+            particles: m.bed.particles,
+            slab_particles: m.bed.slab_particles,
+            pair_contacts: m.pair_contacts,
+            force_bearing: m.force_bearing,
+            floor_contacts: m.floor_contacts,
+            floor_force_bearing: m.floor_force_bearing,
+            floor_phase: match m.floor_phase {
+                FloorPhase::Rest => TAPSIM_FLOOR_REST,
+                FloorPhase::Lift => TAPSIM_FLOOR_LIFT,
+                FloorPhase::Host => TAPSIM_FLOOR_HOST,
+            },
+            operation: dmd_operation(m.operation),
+            outcome: dmd_outcome(m.outcome),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dmd_config_round_trips() {
+        let k = DmdConfig {
+            seed: 9,
+            friction: 0.3,
+            ..DmdConfig::default()
+        };
+        assert_eq!(tapsim_dmd_config::from_kernel(&k).to_kernel(), k);
+    }
 
     #[test]
     fn config_round_trips() {

@@ -1,0 +1,791 @@
+//! The exported `tapsim_dmd_*` functions: a soft-sphere DMD simulation for C hosts, with the
+//! same conventions as `tapsim_mc_*` (module [`crate::mc`]).
+//!
+//! Each body is one `ffi_boundary!` over the kernel's [`Dmd`]: check every pointer (module `ptr`),
+//! call the kernel, and write the outputs only once the call has succeeded. Units are SI (m, kg,
+//! s), except the box sides and profile bins, which are in sphere diameters d.
+
+use core::ffi::c_void;
+
+use tapsim_kernel::dmd::{Dmd, DmdConfig};
+
+use crate::ptr::{self, Layout, Region};
+use crate::status::*;
+use crate::types::{
+    self, tapsim_dmd_config, tapsim_dmd_measures, tapsim_dmd_progress, TAPSIM_FIELD_NONE,
+};
+
+/// A soft-sphere DMD simulation (opaque). Made by `tapsim_dmd_init` in caller memory or by
+/// `tapsim_dmd_create` on the heap. No global state: any number may exist side by side, but one
+/// simulation must be used by one thread at a time.
+pub struct tapsim_dmd {
+    _private: [u8; 0],
+}
+
+/// Marks a live DMD handle (its first field); differs from the MC handle's, so a `tapsim_mc *`
+/// passed as a `tapsim_dmd *` is refused (`TAPSIM_ERR_BAD_HANDLE`).
+pub(crate) const DMD_HANDLE_MAGIC: u32 = 0x7A95_3C02;
+
+/// What a `tapsim_dmd *` points at: the start of the simulation's buffer.
+#[repr(C)]
+pub(crate) struct Handle {
+    /// [`DMD_HANDLE_MAGIC`] while live; first, so it can be checked before anything else is read.
+    pub(crate) magic: u32,
+    /// Set when a call panicked: every later call is refused.
+    pub(crate) poisoned: bool,
+    /// Made by `tapsim_dmd_create` (tapsim frees it) rather than `tapsim_dmd_init`.
+    owned: bool,
+    /// The whole buffer: caller buffers may not overlap it.
+    pub(crate) region: Region,
+    /// Bytes from the buffer's start to the handle (alignment padding).
+    offset: usize,
+    dmd: Dmd<'static>,
+}
+
+impl ptr::Kind for Handle {
+    type Opaque = tapsim_dmd;
+    const MAGIC: u32 = DMD_HANDLE_MAGIC;
+    fn poisoned(&self) -> bool {
+        self.poisoned
+    }
+    fn poison(&mut self) {
+        self.poisoned = true;
+    }
+}
+
+/// The byte layout a configuration needs.
+fn layout(config: &DmdConfig) -> Result<Layout, tapsim_status> {
+    Layout::new::<Handle>(Dmd::storage_size(config).map_err(from_error)?)
+}
+
+/// The kernel's error as a status.
+fn kernel<T>(result: Result<T, tapsim_kernel::Error>) -> Result<T, tapsim_status> {
+    result.map_err(from_error)
+}
+
+/// The default configuration: the paper's DMD preset (3456 acrylic spheres, d = 25.6 mm,
+/// ρ = 1200 kg/m³, K1 = 2.8e5 N/m, e = 0.9, μ = 0.1, in a 12 d × 12 d box; the half-sine tap
+/// a = 8.97 mm, τ = 1/15 s, t_r = 0.3 s; seed 1, stream 0; every field's default is in its
+/// comment), with `struct_size` and `magic` set. Start every configuration here.
+#[no_mangle]
+pub extern "C" fn tapsim_dmd_config_default() -> tapsim_dmd_config {
+    ffi_boundary!(fallback = types::ZEROED_DMD_CONFIG, {
+        tapsim_dmd_config::from_kernel(&DmdConfig::default())
+    })
+}
+
+/// Writes to `*size` the number of bytes `tapsim_dmd_init` needs for `config` (handle, arrays,
+/// contact slots and alignment padding). A pure function of the configuration. The buffer must
+/// also be aligned to `TAPSIM_STORAGE_ALIGN` bytes.
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_CONFIG_VERSION`,
+/// `TAPSIM_ERR_INVALID_CONFIG`, `TAPSIM_ERR_BOX_TOO_SMALL`, `TAPSIM_ERR_CAPACITY` (the size does
+/// not fit a `size_t`).
+///
+/// # Safety
+/// `config` is NULL or points at a readable `tapsim_dmd_config`; `size` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_storage_size(
+    config: *const tapsim_dmd_config,
+    size: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!({
+        // SAFETY: the function's contract.
+        let config = unsafe { ptr::config(config) }?.to_kernel();
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(size, &Region::NONE) }?;
+        out.write(layout(&config)?.total);
+        Ok(())
+    })
+}
+
+/// Writes to `*field` which field makes `config` invalid, as a `TAPSIM_FIELD_*` value
+/// (`tapsim_mc_config_field_str` names it), or `TAPSIM_FIELD_NONE` when no field is out of range.
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_CONFIG_VERSION`.
+///
+/// # Safety
+/// `config` as in `tapsim_dmd_storage_size`; `field` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_config_field(
+    config: *const tapsim_dmd_config,
+    field: *mut u32,
+) -> tapsim_status {
+    ffi_boundary!({
+        // SAFETY: the function's contract.
+        let config = unsafe { ptr::config(config) }?.to_kernel();
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(field, &Region::NONE) }?;
+        out.write(match Dmd::storage_size(&config) {
+            Err(tapsim_kernel::Error::InvalidConfig(f)) => types::field(f),
+            _ => TAPSIM_FIELD_NONE,
+        });
+        Ok(())
+    })
+}
+
+/// Makes a simulation of `config` inside `buffer` (`len` bytes, aligned to `TAPSIM_STORAGE_ALIGN`,
+/// at least `tapsim_dmd_storage_size` bytes) and writes its handle to `*sim`. Allocates nothing;
+/// the caller owns the buffer (no destroy: just stop using it). No particles are placed yet: pour
+/// (`tapsim_dmd_pour`) or import (`tapsim_dmd_set_state`). The floor is at rest at y = 0.
+///
+/// # Errors
+/// As `tapsim_dmd_storage_size`, and `TAPSIM_ERR_MISALIGNED` (buffer),
+/// `TAPSIM_ERR_STORAGE_TOO_SMALL` (`len`), `TAPSIM_ERR_ALIASED` (`sim` inside the buffer).
+///
+/// # Safety
+/// `buffer` is NULL or valid for reads and writes of `len` bytes, and stays valid and otherwise
+/// unused while the simulation is used; `config` as in `tapsim_dmd_storage_size`; `sim` is NULL or
+/// writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_init(
+    buffer: *mut c_void,
+    len: usize,
+    config: *const tapsim_dmd_config,
+    sim: *mut *mut tapsim_dmd,
+) -> tapsim_status {
+    ffi_boundary!({
+        // SAFETY: the function's contract.
+        let config = unsafe { ptr::config(config) }?.to_kernel();
+        let layout = layout(&config)?;
+        let region = ptr::buffer_region(buffer, len, &layout)?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(sim, &region) }?;
+        // SAFETY: the function's contract.
+        let carved = unsafe { ptr::carve::<Handle>(buffer, len, &layout) }?;
+        let dmd = kernel(Dmd::new(&config, carved.storage))?;
+        let handle = Handle {
+            magic: DMD_HANDLE_MAGIC,
+            poisoned: false,
+            owned: false,
+            region: carved.region,
+            offset: carved.offset,
+            dmd,
+        };
+        out.write(ptr::install(carved.handle, handle));
+        Ok(())
+    })
+}
+
+/// Like `tapsim_dmd_init`, but allocates the buffer itself (once) and writes the handle to
+/// `*sim`. Free it with `tapsim_dmd_destroy` (`std` builds only).
+///
+/// # Errors
+/// As `tapsim_dmd_storage_size`, and `TAPSIM_ERR_OUT_OF_MEMORY`.
+///
+/// # Safety
+/// `config` as in `tapsim_dmd_storage_size`; `sim` is NULL or writable.
+#[cfg(feature = "std")]
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_create(
+    config: *const tapsim_dmd_config,
+    sim: *mut *mut tapsim_dmd,
+) -> tapsim_status {
+    ffi_boundary!({
+        // SAFETY: the function's contract.
+        let config = unsafe { ptr::config(config) }?.to_kernel();
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(sim, &Region::NONE) }?;
+        let layout = layout(&config)?;
+        let buffer = ptr::allocate(&layout);
+        // SAFETY: `buffer` is NULL or fresh memory of `layout.total` bytes, owned by the handle.
+        let carved = match unsafe { ptr::carve::<Handle>(buffer, layout.total, &layout) } {
+            Ok(carved) => carved,
+            Err(status) => {
+                let status = if buffer.is_null() {
+                    TAPSIM_ERR_OUT_OF_MEMORY
+                } else {
+                    status
+                };
+                // SAFETY: from `allocate` above, never handed out.
+                unsafe { ptr::free(buffer, layout.total) };
+                return Err(status);
+            }
+        };
+        let dmd = match Dmd::new(&config, carved.storage) {
+            Ok(dmd) => dmd,
+            Err(error) => {
+                // SAFETY: as above.
+                unsafe { ptr::free(buffer, layout.total) };
+                return Err(from_error(error));
+            }
+        };
+        let handle = Handle {
+            magic: DMD_HANDLE_MAGIC,
+            poisoned: false,
+            owned: true,
+            region: carved.region,
+            offset: carved.offset,
+            dmd,
+        };
+        out.write(ptr::install(carved.handle, handle));
+        Ok(())
+    })
+}
+
+/// Frees a simulation made by `tapsim_dmd_create` (poisoned or not); `sim` is invalid afterwards.
+/// NULL is fine (nothing happens, `TAPSIM_OK`).
+///
+/// # Errors
+/// `TAPSIM_ERR_BAD_HANDLE`, `TAPSIM_ERR_NOT_OWNED` (made by `tapsim_dmd_init`),
+/// `TAPSIM_ERR_MISALIGNED`.
+///
+/// # Safety
+/// `sim` is NULL or a handle from `tapsim_dmd_create` / `tapsim_dmd_init` not yet destroyed, used
+/// by no other thread.
+#[cfg(feature = "std")]
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_destroy(sim: *mut tapsim_dmd) -> tapsim_status {
+    ffi_boundary!({
+        if sim.is_null() {
+            return Ok(());
+        }
+        // SAFETY: the function's contract.
+        let handle = unsafe { ptr::live_handle::<Handle>(sim) }?;
+        if !handle.owned {
+            return Err(TAPSIM_ERR_NOT_OWNED);
+        }
+        let (offset, bytes) = (handle.offset, handle.region.bytes());
+        handle.magic = 0;
+        // SAFETY: an owned handle sits `offset` bytes into memory from `allocate` of `bytes` bytes.
+        unsafe { ptr::free_handle(sim, offset, bytes) };
+        Ok(())
+    })
+}
+
+/// Starts a pour: N centers placed at random without overlap, at rest, the floor at rest at 0, all
+/// contact history cleared; then the bed falls and settles (friction `pour_friction`) until the
+/// kinetic energy per particle is below `settle_energy`, or `max_pour_steps`. The tap count is
+/// reset. Run it with `tapsim_dmd_advance`; `progress` (may be NULL) receives the progress so far.
+///
+/// # Errors
+/// `TAPSIM_ERR_BUSY` while another operation runs; `TAPSIM_ERR_CAPACITY` (the spheres cannot be
+/// placed within `pour_attempts` tries each); handle errors (`TAPSIM_ERR_NULL`,
+/// `TAPSIM_ERR_BAD_HANDLE`, `TAPSIM_ERR_POISONED`, `TAPSIM_ERR_MISALIGNED`);
+/// `TAPSIM_ERR_ALIASED` if `progress` lies inside the simulation's storage.
+///
+/// # Safety
+/// `sim` is NULL or a live handle used by no other thread; `progress` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_begin_pour(
+    sim: *mut tapsim_dmd,
+    progress: *mut tapsim_dmd_progress,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let p = kernel(handle.dmd.begin_pour())?;
+        if let Some(out) = out {
+            out.write(p.into());
+        }
+        Ok(())
+    })
+}
+
+/// Starts the configured half-sine tap (`tap_amplitude`, `tap_duration`, `tap_rest`): for steps
+/// k = 1 ..= round((τ + t_r)/Δt) the floor is at `a sin(π kΔt/τ)` while kΔt ≤ τ and at rest at
+/// 0 after. Run it with `tapsim_dmd_advance`; `progress` (may be NULL) receives the progress.
+///
+/// # Errors
+/// `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY` (nothing poured or imported yet),
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (the floor is not at rest at 0); handle errors as
+/// `tapsim_dmd_begin_pour`.
+///
+/// # Safety
+/// As `tapsim_dmd_begin_pour`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_begin_tap(
+    sim: *mut tapsim_dmd,
+    progress: *mut tapsim_dmd_progress,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let p = kernel(handle.dmd.begin_tap())?;
+        if let Some(out) = out {
+            out.write(p.into());
+        }
+        Ok(())
+    })
+}
+
+/// Starts a free run of `steps` steps with the floor held where it is, at rest. Run it with
+/// `tapsim_dmd_advance`.
+///
+/// # Errors
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (0 steps), `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY`; handle errors
+/// as `tapsim_dmd_begin_pour`.
+///
+/// # Safety
+/// As `tapsim_dmd_begin_pour`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_begin_run(
+    sim: *mut tapsim_dmd,
+    steps: u64,
+    progress: *mut tapsim_dmd_progress,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let p = kernel(handle.dmd.begin_run(steps))?;
+        if let Some(out) = out {
+            out.write(p.into());
+        }
+        Ok(())
+    })
+}
+
+/// Runs the pour, tap or run in progress for at most `budget` time steps and writes the progress
+/// to `*progress` (may be NULL). Call it from a host's main loop until `progress.done` is 1: any
+/// slicing gives bit-identical results to the blocking `tapsim_dmd_pour` / `tapsim_dmd_tap`.
+///
+/// # Errors
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (budget 0), `TAPSIM_ERR_IDLE` (nothing in progress),
+/// `TAPSIM_ERR_CAPACITY` (a step would overflow a particle's contact slots: the simulation stays
+/// just before that step, the operation still open); handle errors as `tapsim_dmd_begin_pour`.
+///
+/// # Safety
+/// As `tapsim_dmd_begin_pour`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_advance(
+    sim: *mut tapsim_dmd,
+    budget: u64,
+    progress: *mut tapsim_dmd_progress,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        if budget == 0 {
+            return Err(TAPSIM_ERR_INVALID_ARGUMENT);
+        }
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let p = kernel(handle.dmd.advance(budget))?;
+        if let Some(out) = out {
+            out.write(p.into());
+        }
+        Ok(())
+    })
+}
+
+/// Stops the operation in progress (outcome `TAPSIM_OUTCOME_CAPPED`); the bed stays as it is, the
+/// floor where it is, at rest. Does nothing when idle.
+///
+/// # Errors
+/// Handle errors as `tapsim_dmd_begin_pour`.
+///
+/// # Safety
+/// `sim` is NULL or a live handle used by no other thread.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_cancel(sim: *mut tapsim_dmd) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        handle.dmd.cancel();
+        Ok(())
+    })
+}
+
+/// Pours and settles, blocking until done; `progress` (may be NULL) receives the final progress:
+/// check its `outcome` (`TAPSIM_OUTCOME_SETTLED` or `TAPSIM_OUTCOME_CAPPED`).
+///
+/// # Errors
+/// As `tapsim_dmd_begin_pour` and `tapsim_dmd_advance`.
+///
+/// # Safety
+/// As `tapsim_dmd_begin_pour`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_pour(
+    sim: *mut tapsim_dmd,
+    progress: *mut tapsim_dmd_progress,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let p = kernel(handle.dmd.pour())?;
+        if let Some(out) = out {
+            out.write(p.into());
+        }
+        Ok(())
+    })
+}
+
+/// Runs one configured tap (lift and rest), blocking until done; `progress` (may be NULL)
+/// receives the final progress.
+///
+/// # Errors
+/// As `tapsim_dmd_begin_tap` and `tapsim_dmd_advance`.
+///
+/// # Safety
+/// As `tapsim_dmd_begin_pour`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_tap(
+    sim: *mut tapsim_dmd,
+    progress: *mut tapsim_dmd_progress,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let p = kernel(handle.dmd.tap())?;
+        if let Some(out) = out {
+            out.write(p.into());
+        }
+        Ok(())
+    })
+}
+
+/// Measures the bed (O(N)) into `*measures` (required): the shared bed measures (v, global v,
+/// H_s, ⟨Nc⟩) plus kinetic, rotational and elastic energy, contacts, floor contacts, maximum
+/// overlap, the floor and its phase, and the time.
+///
+/// # Errors
+/// `TAPSIM_ERR_EMPTY` before a pour or import; `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`,
+/// `TAPSIM_ERR_ALIASED`; handle errors as `tapsim_dmd_begin_pour`.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `measures` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_measure(
+    sim: *mut tapsim_dmd,
+    measures: *mut tapsim_dmd_measures,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(measures, &handle.region) }?;
+        out.write(tapsim_dmd_measures::new(&kernel(handle.dmd.measure())?));
+        Ok(())
+    })
+}
+
+/// Writes to `*len` the number of bins the density profile at bin width `bin` (in d) needs.
+///
+/// # Errors
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (`bin`), `TAPSIM_ERR_EMPTY`; `TAPSIM_ERR_NULL`,
+/// `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `len` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_profile_len(
+    sim: *mut tapsim_dmd,
+    bin: f64,
+    len: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(len, &handle.region) }?;
+        out.write(kernel(handle.dmd.profile_len(bin))?);
+        Ok(())
+    })
+}
+
+/// Density profile n̄(y/d): the fraction of all centers in each bin `[k bin, (k + 1) bin)` of y/d
+/// (bin width in d), written to `out[0 .. *written]`. `out` holds `len` doubles;
+/// `tapsim_dmd_profile_len` says how many are needed. Nothing is written on error.
+///
+/// # Errors
+/// `TAPSIM_ERR_BUFFER_TOO_SMALL`, `TAPSIM_ERR_INVALID_ARGUMENT`, `TAPSIM_ERR_EMPTY`;
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `out` is NULL or writable for `len` doubles; `written` is
+/// NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_profile(
+    sim: *mut tapsim_dmd,
+    bin: f64,
+    out: *mut f64,
+    len: usize,
+    written: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let written = unsafe { ptr::output(written, &handle.region) }?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output_slice(out, len, &handle.region) }?;
+        written.write(kernel(handle.dmd.profile(bin, out))?);
+        Ok(())
+    })
+}
+
+/// Which per-sphere vectors `tapsim_dmd_get_vectors` copies: centers, in m.
+pub const TAPSIM_DMD_POSITIONS: u32 = 0;
+/// Velocities, in m/s.
+pub const TAPSIM_DMD_VELOCITIES: u32 = 1;
+/// Angular velocities, in rad/s.
+pub const TAPSIM_DMD_ANGULAR_VELOCITIES: u32 = 2;
+/// Contact forces on each sphere at the current positions (gravity excluded), in N.
+pub const TAPSIM_DMD_FORCES: u32 = 3;
+
+/// Copies the per-sphere vectors `which` (`TAPSIM_DMD_POSITIONS`, `_VELOCITIES`,
+/// `_ANGULAR_VELOCITIES`, `_FORCES`) to `out` as x0, y0, z0, x1, … and writes the number of
+/// doubles written (3 N) to `*written`. `out` holds `len` doubles.
+///
+/// # Errors
+/// `TAPSIM_ERR_UNKNOWN_ENUM` (`which`), `TAPSIM_ERR_BUFFER_TOO_SMALL`; `TAPSIM_ERR_NULL`,
+/// `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `out` is NULL or writable for `len` doubles; `written` is
+/// NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_get_vectors(
+    sim: *mut tapsim_dmd,
+    which: u32,
+    out: *mut f64,
+    len: usize,
+    written: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        let d = &handle.dmd;
+        let source = match which {
+            TAPSIM_DMD_POSITIONS => d.positions(),
+            TAPSIM_DMD_VELOCITIES => d.velocities(),
+            TAPSIM_DMD_ANGULAR_VELOCITIES => d.angular_velocities(),
+            TAPSIM_DMD_FORCES => d.forces(),
+            _ => return Err(TAPSIM_ERR_UNKNOWN_ENUM),
+        }
+        .as_flattened();
+        // SAFETY: the function's contract.
+        let written = unsafe { ptr::output(written, &handle.region) }?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output_slice(out, len, &handle.region) }?;
+        let out = out
+            .get_mut(..source.len())
+            .ok_or(TAPSIM_ERR_BUFFER_TOO_SMALL)?;
+        out.copy_from_slice(source);
+        written.write(source.len());
+        Ok(())
+    })
+}
+
+/// Replaces the bed: `len / 3` centers (m), velocities (m/s) and angular velocities (rad/s), each
+/// array x0, y0, z0, x1, … of exactly `len` = 3 N doubles. All contact history is dropped;
+/// touching spheres start fresh contacts at their current overlap. Each center needs
+/// 0 ≤ x < box_x d, 0 ≤ z < box_z d and y at or above the floor. Nothing changes on error.
+///
+/// # Errors
+/// `TAPSIM_ERR_WRONG_LENGTH`, `TAPSIM_ERR_NOT_FINITE`, `TAPSIM_ERR_OUTSIDE_BOX`,
+/// `TAPSIM_ERR_CAPACITY`, `TAPSIM_ERR_BUSY`; `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`,
+/// `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `positions`, `velocities` and `angular` are NULL or
+/// readable for `len` doubles each.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_set_state(
+    sim: *mut tapsim_dmd,
+    positions: *const f64,
+    velocities: *const f64,
+    angular: *const f64,
+    len: usize,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        let r = handle.region;
+        // SAFETY: the function's contract (three times).
+        let p = unsafe { ptr::input_slice(positions, len, &r) }?;
+        // SAFETY: as above.
+        let v = unsafe { ptr::input_slice(velocities, len, &r) }?;
+        // SAFETY: as above.
+        let w = unsafe { ptr::input_slice(angular, len, &r) }?;
+        let (p, rest) = p.as_chunks::<3>();
+        if !rest.is_empty() {
+            return Err(TAPSIM_ERR_WRONG_LENGTH);
+        }
+        kernel(
+            handle
+                .dmd
+                .set_state(p, v.as_chunks::<3>().0, w.as_chunks::<3>().0),
+        )
+    })
+}
+
+/// Replaces velocities (m/s) and angular velocities (rad/s), `len` = 3 N doubles each, keeping
+/// positions, contact history and forces.
+///
+/// # Errors
+/// `TAPSIM_ERR_WRONG_LENGTH`, `TAPSIM_ERR_NOT_FINITE`, `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY`;
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// As `tapsim_dmd_set_state` for `velocities` and `angular`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_set_velocities(
+    sim: *mut tapsim_dmd,
+    velocities: *const f64,
+    angular: *const f64,
+    len: usize,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        let r = handle.region;
+        // SAFETY: the function's contract.
+        let v = unsafe { ptr::input_slice(velocities, len, &r) }?;
+        // SAFETY: as above.
+        let w = unsafe { ptr::input_slice(angular, len, &r) }?;
+        let (v, rest) = v.as_chunks::<3>();
+        if !rest.is_empty() {
+            return Err(TAPSIM_ERR_WRONG_LENGTH);
+        }
+        kernel(handle.dmd.set_velocities(v, w.as_chunks::<3>().0))
+    })
+}
+
+/// Writes the simulation's configuration (as given at creation, `struct_size` and `magic` set) to
+/// `*config` (required).
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `config` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_get_config(
+    sim: *mut tapsim_dmd,
+    config: *mut tapsim_dmd_config,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(config, &handle.region) }?;
+        out.write(tapsim_dmd_config::from_kernel(handle.dmd.config()));
+        Ok(())
+    })
+}
+
+/// Writes to `*dt` the time step Δt in s (the configured one, or t_c/50).
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `dt` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_time_step(sim: *mut tapsim_dmd, dt: *mut f64) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(dt, &handle.region) }?;
+        out.write(handle.dmd.time_step());
+        Ok(())
+    })
+}
+
+/// Writes to `*hash` the state hash: FNV-1a 64 over the bits of everything that decides the
+/// simulation's future (configuration digest, the random stream, the floor, counters, the
+/// operation in progress, every sphere's position, velocity, angular velocity, force and torque,
+/// and the contact history), in the order the kernel documents (`Dmd::state_hash`). Equal hashes
+/// mean equal futures; a restored snapshot has the hash of the state it was written from.
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED` (`hash`); handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `hash` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_state_hash(
+    sim: *mut tapsim_dmd,
+    hash: *mut u64,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(hash, &handle.region) }?;
+        out.write(handle.dmd.state_hash());
+        Ok(())
+    })
+}
+
+/// Writes to `*size` the bytes a snapshot of the current state takes
+/// (`192 + 128 N + 60 P + 56 F`, P pair contacts, F floor contacts): the `len`
+/// `tapsim_dmd_snapshot_write` needs now. At most `tapsim_dmd_snapshot_max_size`.
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED` (`size`); handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `size` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_snapshot_size(
+    sim: *mut tapsim_dmd,
+    size: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(size, &handle.region) }?;
+        out.write(handle.dmd.snapshot_size());
+        Ok(())
+    })
+}
+
+/// Writes to `*size` the largest snapshot a simulation of `config` can write (every contact slot
+/// in use: `192 + (184 + 60 contact_capacity) N` bytes). A pure function of the configuration.
+///
+/// # Errors
+/// As `tapsim_dmd_storage_size`.
+///
+/// # Safety
+/// `config` as in `tapsim_dmd_storage_size`; `size` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_snapshot_max_size(
+    config: *const tapsim_dmd_config,
+    size: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!({
+        // SAFETY: the function's contract.
+        let config = unsafe { ptr::config(config) }?.to_kernel();
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output(size, &Region::NONE) }?;
+        out.write(kernel(Dmd::max_snapshot_size(&config))?);
+        Ok(())
+    })
+}
+
+/// Writes a snapshot of the whole state (contact history included) into `out[0 .. *written]`
+/// (`out` holds `len` bytes). Works at any time, also mid-pour or mid-tap: reading it back (here,
+/// in another simulation or in another process) continues exactly as this one would, bit for bit.
+/// Versioned, little-endian, checksummed (FNV-1a 64), engine tag 2. Nothing is written on error.
+///
+/// # Errors
+/// `TAPSIM_ERR_BUFFER_TOO_SMALL` (`len`), `TAPSIM_ERR_INVALID_ARGUMENT` (`len` too large);
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `out` is NULL or writable for `len` bytes; `written` is
+/// NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_snapshot_write(
+    sim: *mut tapsim_dmd,
+    out: *mut u8,
+    len: usize,
+    written: *mut usize,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let written = unsafe { ptr::output(written, &handle.region) }?;
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::output_slice(out, len, &handle.region) }?;
+        written.write(kernel(handle.dmd.write_snapshot(out))?);
+        Ok(())
+    })
+}
+
+/// Replaces the whole state of `sim` with the snapshot in `bytes` (exactly the `len` bytes
+/// `tapsim_dmd_snapshot_write` wrote) of a compatible configuration (every field equal except
+/// `seed` and `stream`, which come from the snapshot). An operation in progress in the snapshot
+/// continues on the next `tapsim_dmd_advance`; one in progress in `sim` is replaced. Everything is
+/// checked before anything changes: a refused snapshot leaves `sim` exactly as it was.
+///
+/// # Errors
+/// `TAPSIM_ERR_SNAPSHOT_TRUNCATED`, `TAPSIM_ERR_SNAPSHOT_CORRUPT`, `TAPSIM_ERR_SNAPSHOT_VERSION`,
+/// `TAPSIM_ERR_SNAPSHOT_INCOMPATIBLE` (another engine, e.g. an MC snapshot, or configuration);
+/// `TAPSIM_ERR_NULL`, `TAPSIM_ERR_INVALID_ARGUMENT`, `TAPSIM_ERR_ALIASED`; handle errors.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `bytes` is NULL or readable for `len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_snapshot_read(
+    sim: *mut tapsim_dmd,
+    bytes: *const u8,
+    len: usize,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let bytes = unsafe { ptr::input_slice(bytes, len, &handle.region) }?;
+        kernel(handle.dmd.read_snapshot(bytes))
+    })
+}
