@@ -494,3 +494,14 @@ fn dmd_tap_equals_the_rust_run() {
         "{out}"
     );
 }
+
+#[test]
+fn dmd_bad_input_is_refused_and_changes_nothing() {
+    let exe = compile("dmd_bad_input", false, &[]);
+    let out = run(&exe, &[]);
+    let line = lines_starting(&out, "dmd_bad_input");
+    assert_eq!(line.len(), 1, "{out}");
+    assert_eq!(field(line[0], "failures"), "0", "{out}");
+    let checks: u32 = field(line[0], "checks").parse().unwrap();
+    assert!(checks > 150, "only {checks} checks ran");
+}
