@@ -331,3 +331,98 @@ fn c_abi_calls_allocate_nothing() {
     assert_eq!(refused, 6, "a refusal gave the wrong status");
     assert_eq!(n, 0, "C ABI calls made {n} allocations or frees");
 }
+
+#[test]
+fn dmd_c_abi_calls_allocate_nothing() {
+    use core::ffi::c_void;
+    use core::ptr::null_mut;
+    use tapsim::dmd::*;
+    use tapsim::*;
+
+    // Set-up: the configuration, both simulations' buffers and every output buffer.
+    let mut config = tapsim_dmd_config_default();
+    config.particles = 60;
+    config.box_x = 4.0;
+    config.box_z = 4.0;
+    let (mut need, mut max) = (0usize, 0usize);
+    unsafe {
+        assert_eq!(tapsim_dmd_storage_size(&config, &mut need), TAPSIM_OK);
+        assert_eq!(tapsim_dmd_snapshot_max_size(&config, &mut max), TAPSIM_OK);
+    }
+    let mut buffer = vec![0u64; need.div_ceil(8)];
+    let mut other_buffer = vec![0u64; need.div_ceil(8)];
+    let mut snapshot = vec![0u8; max];
+    let mut profile = vec![0.0f64; 4096];
+    let (mut pos, mut vel, mut ang) = (vec![0.0f64; 180], vec![0.0f64; 180], vec![0.0f64; 180]);
+    let (mut sim, mut other) = (null_mut(), null_mut());
+    let mut progress = core::mem::MaybeUninit::<tapsim_dmd_progress>::uninit();
+    let mut measures = core::mem::MaybeUninit::<tapsim_dmd_measures>::uninit();
+
+    let ((failed, refused, sum), n) = allocations_in(|| unsafe {
+        let (mut failed, mut refused, mut sum) = (0u32, 0u32, 0u64);
+        let (mut hash, mut len, mut size, mut bins, mut written) = (0u64, 0, 0, 0, 0);
+        let p = progress.as_mut_ptr();
+        let f = &mut failed;
+        let b = buffer.as_mut_ptr().cast::<c_void>();
+        ok(tapsim_dmd_init(b, need, &config, &mut sim), f);
+        let b = other_buffer.as_mut_ptr().cast::<c_void>();
+        ok(tapsim_dmd_init(b, need, &config, &mut other), f);
+        ok(tapsim_dmd_pour(sim, p), f);
+        ok(tapsim_dmd_tap(sim, p), f);
+        ok(tapsim_dmd_begin_tap(sim, p), f);
+        ok(tapsim_dmd_advance(sim, 150, p), f);
+        // Mid-tap: hash and snapshot, restore into the other simulation.
+        ok(tapsim_dmd_state_hash(sim, &mut hash), f);
+        sum ^= hash;
+        ok(tapsim_dmd_snapshot_size(sim, &mut size), f);
+        let out = snapshot.as_mut_ptr();
+        ok(
+            tapsim_dmd_snapshot_write(sim, out, snapshot.len(), &mut len),
+            f,
+        );
+        sum += (size + len) as u64;
+        ok(tapsim_dmd_snapshot_read(other, snapshot.as_ptr(), len), f);
+        refused += u32::from(
+            tapsim_dmd_snapshot_read(other, snapshot.as_ptr(), len - 1)
+                == TAPSIM_ERR_SNAPSHOT_TRUNCATED,
+        );
+        loop {
+            ok(tapsim_dmd_advance(sim, 10_000, p), f);
+            if (*p).done == 1 {
+                break;
+            }
+        }
+        ok(tapsim_dmd_cancel(other), f);
+        ok(tapsim_dmd_measure(sim, measures.as_mut_ptr()), f);
+        sum += (*measures.as_ptr()).steps;
+        ok(tapsim_dmd_profile_len(sim, 0.05, &mut bins), f);
+        let out = profile.as_mut_ptr();
+        ok(tapsim_dmd_profile(sim, 0.05, out, bins, &mut written), f);
+        let which = [TAPSIM_DMD_POSITIONS, TAPSIM_DMD_VELOCITIES];
+        ok(
+            tapsim_dmd_get_vectors(sim, which[0], pos.as_mut_ptr(), 180, &mut written),
+            f,
+        );
+        ok(
+            tapsim_dmd_get_vectors(sim, which[1], vel.as_mut_ptr(), 180, &mut written),
+            f,
+        );
+        let w = TAPSIM_DMD_ANGULAR_VELOCITIES;
+        ok(
+            tapsim_dmd_get_vectors(sim, w, ang.as_mut_ptr(), 180, &mut written),
+            f,
+        );
+        ok(
+            tapsim_dmd_set_state(other, pos.as_ptr(), vel.as_ptr(), ang.as_ptr(), 180),
+            f,
+        );
+        ok(tapsim_dmd_state_hash(other, &mut hash), f);
+        sum ^= hash;
+        refused += u32::from(tapsim_dmd_advance(sim, 10, p) == TAPSIM_ERR_IDLE);
+        (failed, refused, sum)
+    });
+    std::hint::black_box(sum);
+    assert_eq!(failed, 0, "a DMD C call failed");
+    assert_eq!(refused, 2, "a refusal gave the wrong status");
+    assert_eq!(n, 0, "DMD C calls made {n} allocations or frees");
+}

@@ -607,3 +607,193 @@ fn decode_outcome(code: u32) -> Result<Outcome, Error> {
         _ => Err(Error::SnapshotCorrupt),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+
+    use super::*;
+    use crate::Storage;
+    use std::vec;
+
+    fn config() -> DmdConfig {
+        DmdConfig {
+            particles: 60,
+            box_x: 4.0,
+            box_z: 4.0,
+            ..DmdConfig::default()
+        }
+    }
+
+    /// Runs `f` on a simulation of 60 spheres poured and 40 steps into a tap (pair and floor
+    /// contacts in use).
+    fn with_dmd(f: impl FnOnce(&mut Dmd<'_>)) {
+        let size = Dmd::storage_size(&config()).unwrap();
+        let (mut floats, mut words) = (vec![0.0; size.floats], vec![0u32; size.words]);
+        let storage = Storage {
+            floats: &mut floats,
+            words: &mut words,
+        };
+        let mut dmd = Dmd::new(&config(), storage).unwrap();
+        dmd.pour().unwrap();
+        dmd.begin_tap().unwrap();
+        dmd.advance(40).unwrap();
+        assert!(dmd.contacts.count.iter().any(|&c| c > 0));
+        assert!(dmd.contacts.floor_on.contains(&1));
+        f(&mut dmd);
+    }
+
+    fn first_pair(d: &Dmd<'_>) -> usize {
+        let i = d.contacts.count.iter().position(|&c| c > 0).unwrap();
+        i * d.contacts.capacity
+    }
+
+    fn first_floor(d: &Dmd<'_>) -> usize {
+        d.contacts.floor_on.iter().position(|&f| f == 1).unwrap()
+    }
+
+    /// Every part of the state, changed alone, changes the hash and the snapshot.
+    #[test]
+    fn each_part_changes_the_hash() {
+        type Change = fn(&mut Dmd<'_>);
+        let changes: [(&str, Change); 26] = [
+            ("config", |d| d.config.friction = 0.3),
+            ("placed", |d| d.placed = false),
+            ("rng", |d| {
+                d.rng.next_u64();
+            }),
+            ("floor height", |d| d.floor.height += 1e-12),
+            ("floor velocity", |d| d.floor.velocity += 1e-12),
+            ("steps", |d| d.steps += 1),
+            ("taps", |d| d.taps += 1),
+            ("phase", |d| d.phase = Phase::Run(5)),
+            ("tap", |d| {
+                if let Phase::Tap(t) = &mut d.phase {
+                    t.rest *= 2.0;
+                }
+            }),
+            ("operation", |d| d.op.operation = Operation::Run),
+            ("outcome", |d| d.op.outcome = Outcome::Done),
+            ("op steps", |d| d.op.steps += 1),
+            ("kinetic", |d| d.op.kinetic += 1e-9),
+            ("armed", |d| d.op.armed = !d.op.armed),
+            ("x", |d| d.bodies.pos[7][0] += 1e-12),
+            ("v", |d| d.bodies.vel[7][1] += 1e-12),
+            ("omega", |d| d.bodies.omega[59][2] += 1e-12),
+            ("force", |d| d.bodies.force[3][0] += 1e-12),
+            ("torque", |d| d.bodies.torque[3][2] += 1e-12),
+            ("count", |d| {
+                let i = first_pair(d) / d.contacts.capacity;
+                d.contacts.count[i] -= 1;
+            }),
+            ("partner", |d| {
+                let k = first_pair(d);
+                d.contacts.partner[k] += 1;
+            }),
+            ("alpha_max", |d| {
+                let k = first_pair(d);
+                d.contacts.history[k][0] += 1e-12;
+            }),
+            ("tangential", |d| {
+                let k = first_pair(d);
+                d.contacts.history[k][2] += 1e-12;
+            }),
+            ("sign", |d| {
+                let k = first_pair(d);
+                d.contacts.history[k][6] = -d.contacts.history[k][6];
+            }),
+            ("floor flag", |d| {
+                let i = first_floor(d);
+                d.contacts.floor_on[i] = 0;
+            }),
+            ("floor history", |d| {
+                let i = first_floor(d);
+                d.contacts.floor[i][5] += 1e-9;
+            }),
+        ];
+        with_dmd(|d| {
+            // Each change starts from the same state, restored from a snapshot.
+            let mut saved = vec![0u8; d.snapshot_size()];
+            d.write_snapshot(&mut saved).unwrap();
+            let before = d.state_hash();
+            let config = d.config;
+            for (label, change) in changes {
+                d.config = config;
+                d.read_snapshot(&saved).unwrap();
+                assert_eq!(d.state_hash(), before);
+                change(d);
+                assert_ne!(d.state_hash(), before, "{label}");
+                let mut b = vec![0u8; d.snapshot_size()];
+                d.write_snapshot(&mut b).unwrap();
+                assert_ne!(saved, b, "{label}");
+            }
+        });
+    }
+
+    /// Scratch, unused slots and the configured seed do not enter the hash.
+    #[test]
+    fn scratch_and_unused_parts_do_not() {
+        with_dmd(|d| {
+            let before = d.state_hash();
+            d.config.seed ^= 1;
+            d.config.stream ^= 1;
+            d.bodies.next[3] = [9.0; 3];
+            d.bodies.half_v[3] = [9.0; 3];
+            d.neighbours.valid = false;
+            d.columns.fill(7.0);
+            let i = d
+                .contacts
+                .count
+                .iter()
+                .position(|&c| (c as usize) < d.contacts.capacity);
+            let i = i.unwrap();
+            let unused = i * d.contacts.capacity + d.contacts.count[i] as usize;
+            d.contacts.partner[unused] = 12345;
+            d.contacts.history[unused] = [5.0; 7];
+            let off = d.contacts.floor_on.iter().position(|&f| f == 0).unwrap();
+            d.contacts.floor[off] = [5.0; 7];
+            assert_eq!(d.state_hash(), before);
+        });
+    }
+
+    #[test]
+    fn digest_covers_each_dynamic_field_but_not_the_seed() {
+        let base = config();
+        let d = Dmd::config_digest(&base);
+        assert_eq!(
+            Dmd::config_digest(&DmdConfig {
+                seed: 5,
+                stream: 6,
+                ..base
+            }),
+            d
+        );
+        let mut tap = base.tap;
+        tap.rest = 0.1;
+        let mut measure = base.measure;
+        measure.contact_tolerance = 0.01;
+        let others = [
+            DmdConfig {
+                particles: 61,
+                ..base
+            },
+            DmdConfig {
+                restitution: 0.8,
+                ..base
+            },
+            DmdConfig {
+                pour_friction: 0.5,
+                ..base
+            },
+            DmdConfig {
+                contact_capacity: 12,
+                ..base
+            },
+            DmdConfig { tap, ..base },
+            DmdConfig { measure, ..base },
+        ];
+        for c in others {
+            assert_ne!(Dmd::config_digest(&c), d, "{c:?}");
+        }
+    }
+}
