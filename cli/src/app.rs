@@ -11,8 +11,8 @@ use std::sync::atomic::Ordering;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::output::{config_json, rows, write_run};
-use crate::params::{Params, Preset, TapSpec};
+use crate::output::{rows, settings_config_json, write_run};
+use crate::params::{EngineArg, Params, Preset, TapSpec};
 use crate::run::{run, STOP};
 use crate::settings::Settings;
 
@@ -25,7 +25,7 @@ pub const EXIT_INTERRUPTED: u8 = 130;
 #[command(
     name = "tapsim",
     version,
-    about = "Density relaxation of granular beds by tapping (hard-sphere Monte Carlo)",
+    about = "Density relaxation of granular beds by tapping (hard-sphere Monte Carlo or soft-sphere DMD)",
     long_about = None,
     args_override_self = true
 )]
@@ -172,7 +172,26 @@ fn prepare(command: Command) -> Result<(Settings, bool, bool, bool), Usage> {
         None => Params::default(),
     };
     let preset = common.preset.map(Params::preset).unwrap_or_default();
-    let mut params = common.params.merge(file).merge(preset).merge(defaults);
+    let given = common.params.merge(file);
+    let dmd = given.engine == Some(EngineArg::Dmd);
+    if dmd && compare.is_some() {
+        return Err(Usage(
+            "--engine dmd: compare runs the Monte Carlo engine only; use `tapsim study --engine dmd`"
+                .into(),
+        ));
+    }
+    if dmd && common.preset.is_some() {
+        return Err(Usage(
+            "--preset: the presets are the paper's Monte Carlo figures; not used with --engine dmd"
+                .into(),
+        ));
+    }
+    let defaults = if dmd {
+        Params::dmd_study_defaults()
+    } else {
+        defaults
+    };
+    let mut params = given.merge(preset).merge(defaults);
     if let Some((gamma, lambda)) = compare {
         let arms = params.tap.clone().unwrap_or_default();
         let g = arms.iter().find_map(|a| match a {
@@ -214,7 +233,8 @@ fn settings_json(s: &Settings) -> String {
         "profile_at": s.profile_at,
         "profile_bin": s.profile_bin,
         "out": s.out.display().to_string(),
-        "configuration": config_json(&s.mc),
+        "engine": if s.dmd.is_some() { "dmd" } else { "mc" },
+        "configuration": settings_config_json(s),
     });
     serde_json::to_string_pretty(&v).unwrap_or_default()
 }

@@ -5,11 +5,12 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use serde_json::{json, Value};
+use tapsim_kernel::dmd::{DmdConfig, STANDARD_GRAVITY};
 use tapsim_kernel::mc::{LateralAmplitude, McConfig, Outcome, SettleRule, Tap};
 
 use crate::fit::{fit_inverse_log, InverseLogFit};
 use crate::plot::{Plot, Series};
-use crate::run::{equal_energy_lambda, Arm, Run};
+use crate::run::{equal_energy_lambda, Arm, Run, Shake};
 use crate::settings::Settings;
 
 /// The paper's λ for Fig. 3.
@@ -39,6 +40,14 @@ pub struct Row {
     pub converged_fraction: f64,
     /// Mean center height ȳ, in d (not in taps.csv; used for the injected energy).
     pub mean_height: f64,
+    /// DMD: mean kinetic energy per particle at the end of the pour or tap rest, in m g d.
+    pub kinetic_mean: f64,
+    /// DMD: the largest of the realizations' kinetic energies per particle, in m g d.
+    pub kinetic_max: f64,
+    /// DMD: mean of the realizations' largest overlap, in d.
+    pub max_overlap_mean: f64,
+    /// DMD: mean force-bearing contacts per particle.
+    pub force_bearing_mean: f64,
 }
 
 /// The rows of taps.csv for one arm: averages over realizations, taken in realization order.
@@ -63,6 +72,10 @@ pub fn rows(arm: &Arm) -> Vec<Row> {
                     f64::from(u8::from(r[k].records[t].outcome == Outcome::Converged))
                 }),
                 mean_height: mean(&|k| r[k].records[t].mean_height),
+                kinetic_mean: mean(&|k| r[k].records[t].kinetic),
+                kinetic_max: r.iter().map(|x| x.records[t].kinetic).fold(0.0, f64::max),
+                max_overlap_mean: mean(&|k| r[k].records[t].max_overlap),
+                force_bearing_mean: mean(&|k| r[k].records[t].force_bearing),
             }
         })
         .collect()
@@ -114,7 +127,32 @@ pub fn positions_fnv1a64(positions: &[[f64; 3]]) -> u64 {
 pub const TAPS_HEADER: &str =
     "tap,v_mean,v_std,v_global_mean,nc_mean,height_mean,trials_mean,converged_fraction";
 
-fn taps_csv(rows: &[Row]) -> String {
+/// The taps.csv header of a DMD study: `steps_mean` for `trials_mean`, and the DMD extras.
+pub const DMD_TAPS_HEADER: &str = "tap,v_mean,v_std,v_global_mean,nc_mean,height_mean,steps_mean,converged_fraction,kinetic_mean,kinetic_max,max_overlap_mean,force_bearing_mean";
+
+fn taps_csv(rows: &[Row], dmd: bool) -> String {
+    if dmd {
+        let mut s = format!("{DMD_TAPS_HEADER}\n");
+        for r in rows {
+            let _ = writeln!(
+                s,
+                "{},{},{},{},{},{},{},{},{},{},{},{}",
+                r.tap,
+                r.v_mean,
+                r.v_std,
+                r.v_global_mean,
+                r.nc_mean,
+                r.height_mean,
+                r.trials_mean,
+                r.converged_fraction,
+                r.kinetic_mean,
+                r.kinetic_max,
+                r.max_overlap_mean,
+                r.force_bearing_mean
+            );
+        }
+        return s;
+    }
     let mut s = format!("{TAPS_HEADER}\n");
     for r in rows {
         let _ = writeln!(
@@ -149,13 +187,17 @@ fn bin_center(k: usize, bin: f64) -> f64 {
 }
 
 /// Extended XYZ that OVITO and ASE read: a box of height `height` above the floor.
-fn xyz(positions: &[[f64; 3]], config: &McConfig, height: f64, tap: u32, k: usize) -> String {
+fn xyz(positions: &[[f64; 3]], settings: &Settings, height: f64, tap: u32, k: usize) -> String {
+    let (box_x, box_z, seed) = match &settings.dmd {
+        Some(c) => (c.box_x, c.box_z, c.seed),
+        None => (settings.mc.box_x, settings.mc.box_z, settings.mc.seed),
+    };
     let mut s = String::with_capacity(64 * positions.len() + 256);
     let _ = writeln!(s, "{}", positions.len());
     let _ = writeln!(
         s,
         "Lattice=\"{} 0 0 0 {} 0 0 0 {}\" Properties=species:S:1:pos:R:3:radius:R:1 pbc=\"T F T\" tap={} realization={} seed={} stream={}",
-        config.box_x, height, config.box_z, tap, k, config.seed, k
+        box_x, height, box_z, tap, k, seed, k
     );
     for p in positions {
         let _ = writeln!(s, "G {} {} {} 0.5", p[0], p[1], p[2]);
@@ -207,10 +249,65 @@ pub fn config_json(c: &McConfig) -> Value {
     })
 }
 
-fn tap_json(tap: &Tap) -> Value {
+/// The DMD configuration as JSON: SI units as the kernel takes them, plus the derived lengths
+/// in d and gravity in g so that it reads next to a Monte Carlo summary.
+pub fn dmd_config_json(c: &DmdConfig) -> Value {
+    json!({
+        "engine": "dmd",
+        "units": "SI (m, kg, s); box_x, box_z, skin, grid_height and slab_margin in d",
+        "particles": c.particles,
+        "box_x": c.box_x,
+        "box_z": c.box_z,
+        "diameter_m": c.diameter,
+        "density_kg_m3": c.density,
+        "gravity_m_s2": c.gravity,
+        "gravity_g": c.gravity / STANDARD_GRAVITY,
+        "stiffness_n_m": c.stiffness,
+        "restitution": c.restitution,
+        "tangential_ratio": c.tangential_ratio,
+        "friction": c.friction,
+        "floor_friction": c.floor_friction,
+        "pour_friction": c.pour_friction,
+        "damping": c.damping,
+        "time_step_s": c.time_step, // 0: automatic t_c/50
+        "tap_amplitude_m": c.tap.amplitude,
+        "tap_amplitude_d": c.tap.amplitude / c.diameter,
+        "tap_duration_s": c.tap.duration,
+        "tap_rest_s": c.tap.rest,
+        "settle_energy_mgd": c.settle_energy,
+        "settle_interval": c.settle_interval,
+        "max_pour_steps": c.max_pour_steps,
+        "pour_fraction": c.pour_fraction,
+        "pour_attempts": c.pour_attempts,
+        "contact_capacity": c.contact_capacity,
+        "skin": c.skin,
+        "neighbour_capacity": c.neighbour_capacity,
+        "grid_height": c.grid_height,
+        "slab_margin": c.measure.slab_margin,
+        "contact_tolerance": c.measure.contact_tolerance,
+        "seed": c.seed,
+    })
+}
+
+/// The configuration of the study's engine as JSON.
+pub fn settings_config_json(s: &Settings) -> Value {
+    match &s.dmd {
+        Some(c) => dmd_config_json(c),
+        None => config_json(&s.mc),
+    }
+}
+
+fn tap_json(tap: &Shake) -> Value {
     match tap {
-        Tap::Lift { gamma } => json!({ "kind": "gamma", "gamma": gamma }),
-        Tap::Dilate { lambda } => json!({ "kind": "lambda", "lambda": lambda }),
+        Shake::Mc(Tap::Lift { gamma }) => json!({ "kind": "gamma", "gamma": gamma }),
+        Shake::Mc(Tap::Dilate { lambda }) => json!({ "kind": "lambda", "lambda": lambda }),
+        Shake::Dmd(h) => json!({
+            "kind": "half-sine",
+            "gamma_peak_acceleration_g": h.gamma(STANDARD_GRAVITY),
+            "amplitude_m": h.amplitude,
+            "duration_s": h.duration,
+            "rest_s": h.rest,
+        }),
     }
 }
 
@@ -256,8 +353,9 @@ fn study_json(settings: &Settings, run: &Run) -> Value {
     json!({
         "tapsim_version": env!("CARGO_PKG_VERSION"),
         "kernel_version": tapsim_kernel::VERSION,
-        "seed": settings.mc.seed,
-        "configuration": config_json(&settings.mc),
+        "engine": if settings.dmd.is_some() { "dmd" } else { "mc" },
+        "seed": settings.dmd.as_ref().map_or(settings.mc.seed, |c| c.seed),
+        "configuration": settings_config_json(settings),
         "taps_requested": settings.taps,
         "taps_done": run.taps_done,
         "realizations": settings.realizations,
@@ -290,7 +388,10 @@ pub fn write_arm(
 ) -> Result<ArmOutput, String> {
     fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let rows = rows(arm);
-    write(&dir.join("taps.csv"), &taps_csv(&rows))?;
+    write(
+        &dir.join("taps.csv"),
+        &taps_csv(&rows, settings.dmd.is_some()),
+    )?;
     let profiles = profiles(arm);
     for (tap, nbar) in &profiles {
         write(
@@ -301,13 +402,7 @@ pub fn write_arm(
     for (k, r) in arm.realizations.iter().enumerate() {
         write(
             &dir.join(format!("final_{k}.xyz")),
-            &xyz(
-                &r.positions,
-                &settings.mc,
-                run.grid_height,
-                run.taps_done,
-                k,
-            ),
+            &xyz(&r.positions, settings, run.grid_height, run.taps_done, k),
         )?;
     }
     let points: Vec<(f64, f64)> = rows.iter().map(|r| (f64::from(r.tap), r.v_mean)).collect();
@@ -332,6 +427,9 @@ pub fn write_arm(
     obj.insert("realization_hashes".into(), Value::Array(hashes));
     obj.insert("settle_outcomes".into(), outcome_counts(arm));
     obj.insert("inverse_log_fit".into(), fit_json(fit));
+    if let Some(c) = &settings.dmd {
+        obj.insert("dmd".into(), dmd_json(c, arm, &rows));
+    }
     if let Some(last) = rows.last() {
         obj.insert(
             "final".into(),
@@ -353,10 +451,42 @@ pub fn write_arm(
     Ok(ArmOutput { rows, fit })
 }
 
-fn tap_title(tap: &Tap) -> String {
+/// The DMD extras of a summary: how the state hash is formed for now, and the kinetic energy left
+/// at the end of each tap's rest (PHYSICS.md §2: the paper's 0.3 s rest is not quiescent).
+fn dmd_json(c: &DmdConfig, arm: &Arm, rows: &[Row]) -> Value {
+    json!({
+        "state_hash": "FNV-1a 64 over the final positions in m (the kernel's positions, not the d-scaled ones of final_<k>.xyz); stands in for the DMD state hash, which is not in this build",
+        "lengths": "converted from m to units of d = diameter_m in every output",
+        "diameter_m": c.diameter,
+        "steps_per_tap": match arm.tap {
+            Shake::Dmd(h) => Some(h.steps(dmd_time_step(c))),
+            Shake::Mc(_) => None,
+        },
+        "time_step_s": dmd_time_step(c),
+        "kinetic_energy_unit": "m g d per particle (translational + rotational)",
+        "kinetic_end_of_rest_mean": rows.iter().map(|r| r.kinetic_mean).collect::<Vec<_>>(),
+        "kinetic_end_of_rest_max": rows.iter().map(|r| r.kinetic_max).collect::<Vec<_>>(),
+        "max_overlap_mean_d": rows.iter().map(|r| r.max_overlap_mean).collect::<Vec<_>>(),
+        "force_bearing_per_particle_mean": rows.iter().map(|r| r.force_bearing_mean).collect::<Vec<_>>(),
+        "poured_kinetic_per_realization": arm.realizations.iter().map(|r| r.records.first().map(|x| x.kinetic)).collect::<Vec<_>>(),
+    })
+}
+
+/// The time step a DMD configuration runs at (the automatic t_c/50 resolved).
+pub fn dmd_time_step(c: &DmdConfig) -> f64 {
+    if c.time_step > 0.0 {
+        return c.time_step;
+    }
+    let r = c.diameter / 2.0;
+    let mass = c.density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+    tapsim_kernel::dmd::collision_time(mass / 2.0, c.stiffness, c.restitution) / 50.0
+}
+
+fn tap_title(tap: &Shake) -> String {
     match tap {
-        Tap::Lift { gamma } => format!("γ = {gamma}"),
-        Tap::Dilate { lambda } => format!("λ = {}", round(*lambda, 6)),
+        Shake::Mc(Tap::Lift { gamma }) => format!("γ = {gamma}"),
+        Shake::Mc(Tap::Dilate { lambda }) => format!("λ = {}", round(*lambda, 6)),
+        Shake::Dmd(h) => format!("DMD Γ = {}", round(h.gamma(STANDARD_GRAVITY), 4)),
     }
 }
 
@@ -513,8 +643,9 @@ pub fn write_run(settings: &Settings, run: &Run) -> Result<Vec<PathBuf>, String>
     let mut fin = String::from("arm,kind,intensity,tap,v_mean,v_std,fit_v_f\n");
     for (arm, r) in run.arms.iter().zip(&results) {
         let (kind, x) = match arm.tap {
-            Tap::Lift { gamma } => ("gamma", gamma),
-            Tap::Dilate { lambda } => ("lambda", lambda),
+            Shake::Mc(Tap::Lift { gamma }) => ("gamma", gamma),
+            Shake::Mc(Tap::Dilate { lambda }) => ("lambda", lambda),
+            Shake::Dmd(h) => ("half-sine-gamma", h.gamma(STANDARD_GRAVITY)),
         };
         if let Some(last) = r.rows.last() {
             let _ = writeln!(
@@ -534,8 +665,9 @@ pub fn write_run(settings: &Settings, run: &Run) -> Result<Vec<PathBuf>, String>
         .iter()
         .zip(&results)
         .filter_map(|(a, r)| match a.tap {
-            Tap::Lift { gamma } => r.rows.last().map(|row| (gamma, row)),
-            Tap::Dilate { .. } => None,
+            Shake::Mc(Tap::Lift { gamma }) => r.rows.last().map(|row| (gamma, row)),
+            Shake::Dmd(h) => r.rows.last().map(|row| (h.gamma(STANDARD_GRAVITY), row)),
+            Shake::Mc(Tap::Dilate { .. }) => None,
         })
         .collect();
     if gammas.len() >= 2 {
@@ -581,8 +713,8 @@ pub fn write_run(settings: &Settings, run: &Run) -> Result<Vec<PathBuf>, String>
         ),
     );
     let gamma = run.arms.iter().find_map(|a| match a.tap {
-        Tap::Lift { gamma } => Some(gamma),
-        Tap::Dilate { .. } => None,
+        Shake::Mc(Tap::Lift { gamma }) => Some(gamma),
+        Shake::Mc(Tap::Dilate { .. }) | Shake::Dmd(_) => None,
     });
     if let Some(gamma) = gamma {
         obj.insert(
@@ -605,14 +737,15 @@ pub fn write_run(settings: &Settings, run: &Run) -> Result<Vec<PathBuf>, String>
 
 /// Mean potential energy a tap injects per particle, in m g d, over the taps run: γ for a lift,
 /// `(λ − 1) ȳ` (ȳ before the tap) for a dilation.
-fn injected_energy(tap: &Tap, rows: &[Row]) -> Option<f64> {
+fn injected_energy(tap: &Shake, rows: &[Row]) -> Option<f64> {
     if rows.len() < 2 {
         return None;
     }
     let before = &rows[..rows.len() - 1];
     Some(match tap {
-        Tap::Lift { gamma } => *gamma,
-        Tap::Dilate { lambda } => {
+        Shake::Dmd(_) => return None,
+        Shake::Mc(Tap::Lift { gamma }) => *gamma,
+        Shake::Mc(Tap::Dilate { lambda }) => {
             before
                 .iter()
                 .map(|r| (lambda - 1.0) * r.mean_height)

@@ -146,6 +146,16 @@ impl From<AmplitudeArg> for LateralAmplitude {
     }
 }
 
+/// Simulation engine (`--engine`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EngineArg {
+    /// Hard-sphere Monte Carlo (PHYSICS.md §1; default).
+    Mc,
+    /// Soft-sphere DMD with half-sine floor taps (PHYSICS.md §2).
+    Dmd,
+}
+
 /// A preset for one of the paper's figures (`--preset`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Preset {
@@ -174,6 +184,9 @@ fn number(s: &str) -> Result<f64, String> {
 #[derive(Clone, Debug, Default, PartialEq, Args, Deserialize)]
 #[serde(default, deny_unknown_fields, rename_all = "kebab-case")]
 pub struct Params {
+    /// Engine: `mc` (hard-sphere Monte Carlo, default) or `dmd` (soft-sphere DMD).
+    #[arg(long, value_enum)]
+    pub engine: Option<EngineArg>,
     /// Tap, `gamma=G` (lift by G d) or `lambda=L` (dilate by L); repeat for several arms.
     #[arg(long, value_name = "KIND=VALUE", allow_negative_numbers = true)]
     pub tap: Option<Vec<TapSpec>>,
@@ -280,7 +293,111 @@ pub struct Params {
     /// Contact tolerance ε of the coordination number.
     #[arg(long, value_parser = number, allow_negative_numbers = true)]
     pub contact_tolerance: Option<f64>,
+
+    // ---- DMD only (`--engine dmd`) ----
+    /// DMD: sliding friction μ between spheres.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub friction: Option<f64>,
+    /// DMD: sliding friction between spheres and floor.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub floor_friction: Option<f64>,
+    /// DMD: friction during the pour (pairs and floor).
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub pour_friction: Option<f64>,
+    /// DMD: restitution e = sqrt(K1/K2), in (0, 1].
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub restitution: Option<f64>,
+    /// DMD: loading stiffness K1, in N/m.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub stiffness: Option<f64>,
+    /// DMD: initial tangential stiffness over K1.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub tangential_ratio: Option<f64>,
+    /// DMD: time step, in s (0: automatic t_c/50).
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub time_step: Option<f64>,
+    /// DMD: tap amplitude a, in d (instead of `--tap gamma=Γ`).
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub tap_amplitude: Option<f64>,
+    /// DMD: duration τ of the half sine, in s.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub tap_duration: Option<f64>,
+    /// DMD: rest after the half sine, in s.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub tap_rest: Option<f64>,
+    /// DMD: a pour has settled below this kinetic energy per particle, in m g d.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub settle_energy: Option<f64>,
+    /// DMD: steps between the pour's kinetic-energy checks.
+    #[arg(long, value_parser = count::<u32>, allow_negative_numbers = true)]
+    pub settle_interval: Option<u32>,
+    /// DMD: step cap of the pour.
+    #[arg(long, value_parser = count::<u64>, allow_negative_numbers = true)]
+    pub max_pour_steps: Option<u64>,
+    /// DMD: normal dashpot ζ (0: off).
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub damping: Option<f64>,
+    /// DMD: sphere diameter d, in m.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub diameter: Option<f64>,
+    /// DMD: material density, in kg/m³.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub density: Option<f64>,
+    /// DMD: Verlet skin, in d.
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    pub skin: Option<f64>,
+    /// DMD: contact slots per particle.
+    #[arg(long, value_parser = count::<u32>, allow_negative_numbers = true)]
+    pub contact_capacity: Option<u32>,
+    /// DMD: neighbour-list entries per particle.
+    #[arg(long, value_parser = count::<u32>, allow_negative_numbers = true)]
+    pub neighbour_capacity: Option<u32>,
 }
+
+/// The keys only the Monte Carlo engine reads, as flags.
+pub const MC_ONLY: &[&str] = &[
+    "--beta",
+    "--delta-pour",
+    "--delta-tap",
+    "--delta-min",
+    "--adapt",
+    "--adapt-interval",
+    "--adapt-factor",
+    "--sample-interval",
+    "--scale-intervals",
+    "--reference-particles",
+    "--settle-rule",
+    "--fraction-tolerance",
+    "--height-tolerance",
+    "--passes",
+    "--max-trials",
+    "--lateral-amplitude",
+    "--ceiling",
+    "--cell-capacity",
+];
+
+/// The keys only the DMD engine reads, as flags.
+pub const DMD_ONLY: &[&str] = &[
+    "--friction",
+    "--floor-friction",
+    "--pour-friction",
+    "--restitution",
+    "--stiffness",
+    "--tangential-ratio",
+    "--time-step",
+    "--tap-amplitude",
+    "--tap-duration",
+    "--tap-rest",
+    "--settle-energy",
+    "--settle-interval",
+    "--max-pour-steps",
+    "--damping",
+    "--diameter",
+    "--density",
+    "--skin",
+    "--contact-capacity",
+    "--neighbour-capacity",
+];
 
 macro_rules! overlay {
     ($top:ident, $low:ident; $($f:ident),* $(,)?) => {
@@ -298,8 +415,73 @@ impl Params {
             adapt_interval, adapt_factor, sample_interval, scale_intervals, reference_particles,
             settle_rule, fraction_tolerance, height_tolerance, passes, max_trials, pour_fraction,
             pour_attempts, lateral_amplitude, grid_height, ceiling, cell_capacity, slab_margin,
-            contact_tolerance,
+            contact_tolerance, engine, friction, floor_friction, pour_friction, restitution,
+            stiffness, tangential_ratio, time_step, tap_amplitude, tap_duration, tap_rest,
+            settle_energy, settle_interval, max_pour_steps, damping, diameter, density, skin,
+            contact_capacity, neighbour_capacity,
         )
+    }
+
+    /// The flags of `names` that are set at this layer.
+    pub fn set_among(&self, names: &[&'static str]) -> Vec<&'static str> {
+        let is_set = |name: &str| match name {
+            "--beta" => self.beta.is_some(),
+            "--delta-pour" => self.delta_pour.is_some(),
+            "--delta-tap" => self.delta_tap.is_some(),
+            "--delta-min" => self.delta_min.is_some(),
+            "--adapt" => self.adapt.is_some(),
+            "--adapt-interval" => self.adapt_interval.is_some(),
+            "--adapt-factor" => self.adapt_factor.is_some(),
+            "--sample-interval" => self.sample_interval.is_some(),
+            "--scale-intervals" => self.scale_intervals.is_some(),
+            "--reference-particles" => self.reference_particles.is_some(),
+            "--settle-rule" => self.settle_rule.is_some(),
+            "--fraction-tolerance" => self.fraction_tolerance.is_some(),
+            "--height-tolerance" => self.height_tolerance.is_some(),
+            "--passes" => self.passes.is_some(),
+            "--max-trials" => self.max_trials.is_some(),
+            "--lateral-amplitude" => self.lateral_amplitude.is_some(),
+            "--ceiling" => self.ceiling.is_some(),
+            "--cell-capacity" => self.cell_capacity.is_some(),
+            "--friction" => self.friction.is_some(),
+            "--floor-friction" => self.floor_friction.is_some(),
+            "--pour-friction" => self.pour_friction.is_some(),
+            "--restitution" => self.restitution.is_some(),
+            "--stiffness" => self.stiffness.is_some(),
+            "--tangential-ratio" => self.tangential_ratio.is_some(),
+            "--time-step" => self.time_step.is_some(),
+            "--tap-amplitude" => self.tap_amplitude.is_some(),
+            "--tap-duration" => self.tap_duration.is_some(),
+            "--tap-rest" => self.tap_rest.is_some(),
+            "--settle-energy" => self.settle_energy.is_some(),
+            "--settle-interval" => self.settle_interval.is_some(),
+            "--max-pour-steps" => self.max_pour_steps.is_some(),
+            "--damping" => self.damping.is_some(),
+            "--diameter" => self.diameter.is_some(),
+            "--density" => self.density.is_some(),
+            "--skin" => self.skin.is_some(),
+            "--contact-capacity" => self.contact_capacity.is_some(),
+            "--neighbour-capacity" => self.neighbour_capacity.is_some(),
+            _ => false,
+        };
+        names.iter().copied().filter(|n| is_set(n)).collect()
+    }
+
+    /// The defaults of `tapsim study --engine dmd`: a small bed (600 spheres in a 6 d × 6 d box,
+    /// ≈ 15 d deep), the paper's tap (Γ = 2.03), 2 realizations, 5 taps, so that it finishes in
+    /// about a minute on two cores (a paper-size DMD tap costs ≈ 40 s of CPU).
+    pub fn dmd_study_defaults() -> Params {
+        Params {
+            taps: Some(5),
+            realizations: Some(2),
+            seed: Some(1),
+            profile_bin: Some(0.05),
+            out: Some(PathBuf::from("tapsim-out")),
+            particles: Some(600),
+            box_x: Some(6.0),
+            box_z: Some(6.0),
+            ..Params::default()
+        }
     }
 
     /// The defaults of a plain `tapsim study` (no preset): sized to finish in about a minute on

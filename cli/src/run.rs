@@ -12,9 +12,11 @@ use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
+use tapsim_kernel::dmd::{self, Dmd, HalfSine};
 use tapsim_kernel::mc::{Mc, McConfig, Outcome, Tap};
 use tapsim_kernel::Storage;
 
+use crate::output::positions_fnv1a64;
 use crate::params::TapSpec;
 use crate::settings::Settings;
 
@@ -34,10 +36,18 @@ pub struct Record {
     pub surface_height: f64,
     /// Mean center height ȳ, in d.
     pub mean_height: f64,
-    /// Trial moves of the settle.
+    /// Trial moves of the settle (Monte Carlo), or time steps of the pour or tap (DMD).
     pub trials: u64,
-    /// How the settle ended.
+    /// How the settle ended (DMD: a settled pour or a completed tap is `Converged`, a pour that
+    /// hit its step cap `Capped`).
     pub outcome: Outcome,
+    /// DMD: kinetic energy per particle (translational + rotational) at the end of the pour or
+    /// of the tap's rest, in m g d (0 for Monte Carlo).
+    pub kinetic: f64,
+    /// DMD: largest overlap of any contact at the end, in d (0 for Monte Carlo).
+    pub max_overlap: f64,
+    /// DMD: force-bearing contacts per particle at the end (0 for Monte Carlo).
+    pub force_bearing: f64,
 }
 
 /// One realization's history.
@@ -49,8 +59,18 @@ pub struct Realization {
     pub profiles: Vec<(u32, Vec<f64>)>,
     /// Final positions, in d.
     pub positions: Vec<[f64; 3]>,
-    /// The kernel's state hash at the end (`Mc::state_hash`).
+    /// The kernel's state hash at the end (`Mc::state_hash`); for DMD, until the DMD engine
+    /// has a state hash, FNV-1a 64 over its positions in m ([`positions_fnv1a64`]).
     pub state_hash: u64,
+}
+
+/// A tap as an engine runs it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shake {
+    /// A Monte Carlo lift or dilation.
+    Mc(Tap),
+    /// A DMD half-sine floor tap (SI units).
+    Dmd(HalfSine),
 }
 
 /// One arm: a tap and its M realizations.
@@ -59,7 +79,7 @@ pub struct Arm {
     /// The tap as given.
     pub spec: TapSpec,
     /// The tap as run (an automatic λ resolved).
-    pub tap: Tap,
+    pub tap: Shake,
     /// Realizations in order k = 0, 1, …
     pub realizations: Vec<Realization>,
 }
@@ -83,34 +103,165 @@ pub struct Run {
     pub elapsed: Duration,
 }
 
+enum Engine<'a> {
+    Mc(Box<Mc<'a>>),
+    Dmd(Box<Dmd<'a>>),
+}
+
 struct Sim<'a> {
     arm: usize,
-    mc: Mc<'a>,
+    engine: Engine<'a>,
     records: Vec<Record>,
     profiles: Vec<(u32, Vec<f64>)>,
 }
 
 impl Sim<'_> {
     fn record(&mut self, trials: u64, outcome: Outcome) -> Result<(), String> {
-        let m = self.mc.measure().map_err(|e| e.to_string())?;
-        self.records.push(Record {
-            v: m.bed.bulk_fraction,
-            v_global: m.bed.global_fraction,
-            nc: m.bed.coordination,
-            surface_height: m.bed.surface_height,
-            mean_height: m.bed.mean_height,
-            trials,
-            outcome,
-        });
+        let record = match &mut self.engine {
+            Engine::Mc(mc) => {
+                let m = mc.measure().map_err(|e| e.to_string())?;
+                Record {
+                    v: m.bed.bulk_fraction,
+                    v_global: m.bed.global_fraction,
+                    nc: m.bed.coordination,
+                    surface_height: m.bed.surface_height,
+                    mean_height: m.bed.mean_height,
+                    trials,
+                    outcome,
+                    kinetic: 0.0,
+                    max_overlap: 0.0,
+                    force_bearing: 0.0,
+                }
+            }
+            Engine::Dmd(dmd) => {
+                // The DMD kernel works in SI: heights and overlaps to units of d here.
+                let d = dmd.config().diameter;
+                let m = dmd.measure().map_err(|e| e.to_string())?;
+                Record {
+                    v: m.bed.bulk_fraction,
+                    v_global: m.bed.global_fraction,
+                    nc: m.bed.coordination,
+                    surface_height: m.bed.surface_height / d,
+                    mean_height: m.bed.mean_height / d,
+                    trials,
+                    outcome,
+                    kinetic: m.kinetic_per_particle,
+                    max_overlap: m.max_overlap / d,
+                    force_bearing: m.force_bearing_per_particle,
+                }
+            }
+        };
+        self.records.push(record);
         Ok(())
     }
 
     fn profile(&mut self, tap: u32, bin: f64) -> Result<(), String> {
-        let mut out = vec![0.0; self.mc.profile_len(bin).map_err(|e| e.to_string())?];
-        let n = self.mc.profile(bin, &mut out).map_err(|e| e.to_string())?;
+        let len = match &self.engine {
+            Engine::Mc(mc) => mc.profile_len(bin),
+            Engine::Dmd(dmd) => dmd.profile_len(bin),
+        }
+        .map_err(|e| e.to_string())?;
+        let mut out = vec![0.0; len];
+        let n = match &self.engine {
+            Engine::Mc(mc) => mc.profile(bin, &mut out),
+            Engine::Dmd(dmd) => dmd.profile(bin, &mut out),
+        }
+        .map_err(|e| e.to_string())?;
         out.truncate(n);
         self.profiles.push((tap, out));
         Ok(())
+    }
+
+    /// Pours; returns the trials or steps and the outcome.
+    fn pour(&mut self) -> Result<(u64, Outcome), String> {
+        match &mut self.engine {
+            Engine::Mc(mc) => {
+                let p = mc.pour().map_err(|e| format!("pour: {e}"))?;
+                if p.outcome == Outcome::PlacementFailed {
+                    return Err(format!(
+                        "pour: placed only {} of {} particles without overlap (raise --pour-attempts or lower --pour-fraction)",
+                        p.placed,
+                        mc.config().particles
+                    ));
+                }
+                Ok((p.trials, p.outcome))
+            }
+            Engine::Dmd(dmd) => {
+                let p = dmd.pour().map_err(|e| match e {
+                    tapsim_kernel::Error::Capacity if !dmd.busy() && dmd.steps() == 0 => format!(
+                        "pour: could not place {} spheres without overlap (raise --pour-attempts or lower --pour-fraction)",
+                        dmd.config().particles
+                    ),
+                    e => format!("pour: {e} (at step {})", dmd.steps()),
+                })?;
+                Ok((p.steps, dmd_outcome(p.outcome)))
+            }
+        }
+    }
+
+    /// Runs one tap of `shake`; returns the trials or steps and the outcome.
+    fn tap(&mut self, shake: Shake, t: u32) -> Result<(u64, Outcome), String> {
+        match (&mut self.engine, shake) {
+            (Engine::Mc(mc), Shake::Mc(tap)) => {
+                let p = mc.tap(tap).map_err(|e| format!("tap {t}: {e}"))?;
+                Ok((p.trials, p.outcome))
+            }
+            (Engine::Dmd(dmd), Shake::Dmd(tap)) => {
+                dmd.begin_tap_with(tap)
+                    .map_err(|e| format!("tap {t}: {e}"))?;
+                let mut steps = 0;
+                loop {
+                    let p = dmd.advance(u64::MAX).map_err(|e| format!("tap {t}: {e}"))?;
+                    steps += p.used;
+                    if p.done() {
+                        return Ok((steps, dmd_outcome(p.outcome)));
+                    }
+                }
+            }
+            _ => Err(format!("tap {t}: engine and tap do not match")),
+        }
+    }
+
+    fn positions_in_d(&self) -> Vec<[f64; 3]> {
+        match &self.engine {
+            Engine::Mc(mc) => mc.positions().to_vec(),
+            Engine::Dmd(dmd) => {
+                let d = dmd.config().diameter;
+                dmd.positions()
+                    .iter()
+                    .map(|p| [p[0] / d, p[1] / d, p[2] / d])
+                    .collect()
+            }
+        }
+    }
+
+    fn state_hash(&self) -> u64 {
+        match &self.engine {
+            Engine::Mc(mc) => mc.state_hash(),
+            // Stand-in until the DMD engine has its own state hash: the positions' digest.
+            Engine::Dmd(dmd) => positions_fnv1a64(dmd.positions()),
+        }
+    }
+
+    fn grid_height(&self) -> f64 {
+        match &self.engine {
+            Engine::Mc(mc) => mc.grid_height(),
+            Engine::Dmd(dmd) => {
+                let d = dmd.config().diameter;
+                let top = dmd.positions().iter().fold(0.0f64, |h, p| h.max(p[1]));
+                // The box height of the XYZ files: the highest center plus a diameter, in d.
+                (top / d + 1.0).ceil()
+            }
+        }
+    }
+}
+
+/// A DMD outcome as a settle outcome: a settled pour or a completed tap converged.
+fn dmd_outcome(o: dmd::Outcome) -> Outcome {
+    match o {
+        dmd::Outcome::Settled | dmd::Outcome::Done => Outcome::Converged,
+        dmd::Outcome::Capped => Outcome::Capped,
+        dmd::Outcome::Running => Outcome::Running,
     }
 }
 
@@ -131,20 +282,38 @@ pub fn run(settings: &Settings, progress: bool) -> Result<Run, String> {
         .build()
         .map_err(|e| format!("--threads {}: {e}", settings.threads))?;
     let m = settings.realizations as usize;
-    let size = Mc::storage_size(&settings.mc).map_err(|e| e.to_string())?;
+    let size = match &settings.dmd {
+        Some(c) => Dmd::storage_size(c),
+        None => Mc::storage_size(&settings.mc),
+    }
+    .map_err(|e| e.to_string())?;
     let mut stores: Vec<(Vec<f64>, Vec<u32>)> = (0..settings.arms.len() * m)
         .map(|_| (vec![0.0; size.floats], vec![0u32; size.words]))
         .collect();
     let mut sims = Vec::with_capacity(stores.len());
     for (i, (floats, words)) in stores.iter_mut().enumerate() {
-        let config = McConfig {
-            stream: (i % m) as u64,
-            ..settings.mc
+        let storage = Storage { floats, words };
+        let stream = (i % m) as u64;
+        let engine = match &settings.dmd {
+            Some(c) => {
+                let config = dmd::DmdConfig { stream, ..*c };
+                Engine::Dmd(Box::new(
+                    Dmd::new(&config, storage).map_err(|e| e.to_string())?,
+                ))
+            }
+            None => {
+                let config = McConfig {
+                    stream,
+                    ..settings.mc
+                };
+                Engine::Mc(Box::new(
+                    Mc::new(&config, storage).map_err(|e| e.to_string())?,
+                ))
+            }
         };
-        let mc = Mc::new(&config, Storage { floats, words }).map_err(|e| e.to_string())?;
         sims.push(Sim {
             arm: i / m,
-            mc,
+            engine,
             records: Vec::new(),
             profiles: Vec::new(),
         });
@@ -172,15 +341,8 @@ pub fn run(settings: &Settings, progress: bool) -> Result<Run, String> {
 
     let poured = pool.install(|| {
         sims.par_iter_mut().try_for_each(|s| {
-            let p = s.mc.pour().map_err(|e| format!("pour: {e}"))?;
-            if p.outcome == Outcome::PlacementFailed {
-                return Err(format!(
-                    "pour: placed only {} of {} particles without overlap (raise --pour-attempts or lower --pour-fraction)",
-                    p.placed,
-                    s.mc.config().particles
-                ));
-            }
-            s.record(p.trials, p.outcome)?;
+            let (trials, outcome) = s.pour()?;
+            s.record(trials, outcome)?;
             if wants_profile(0) {
                 s.profile(0, bin)?;
             }
@@ -203,11 +365,15 @@ pub fn run(settings: &Settings, progress: bool) -> Result<Run, String> {
         TapSpec::Lambda(_) => None,
     });
     let auto_lambda = equal_energy_lambda(gamma.unwrap_or(0.0), poured_mean_height);
-    let taps: Vec<Tap> = settings
-        .arms
-        .iter()
-        .map(|a| a.kernel_tap(auto_lambda))
-        .collect();
+    let taps: Vec<Shake> = if settings.dmd.is_some() {
+        settings.dmd_taps.iter().map(|t| Shake::Dmd(*t)).collect()
+    } else {
+        settings
+            .arms
+            .iter()
+            .map(|a| Shake::Mc(a.kernel_tap(auto_lambda)))
+            .collect()
+    };
 
     if failure.is_none() {
         for t in 1..=settings.taps {
@@ -217,8 +383,8 @@ pub fn run(settings: &Settings, progress: bool) -> Result<Run, String> {
             }
             let result = pool.install(|| {
                 sims.par_iter_mut().try_for_each(|s| {
-                    let p = s.mc.tap(taps[s.arm]).map_err(|e| format!("tap {t}: {e}"))?;
-                    s.record(p.trials, p.outcome)?;
+                    let (trials, outcome) = s.tap(taps[s.arm], t)?;
+                    s.record(trials, outcome)?;
                     if wants_profile(t) {
                         s.profile(t, bin)?;
                     }
@@ -236,7 +402,7 @@ pub fn run(settings: &Settings, progress: bool) -> Result<Run, String> {
     }
     bar.finish_and_clear();
 
-    let grid_height = sims.first().map_or(0.0, |s| s.mc.grid_height());
+    let grid_height = sims.iter().map(Sim::grid_height).fold(0.0, f64::max);
     let mut arms: Vec<Arm> = settings
         .arms
         .iter()
@@ -248,6 +414,8 @@ pub fn run(settings: &Settings, progress: bool) -> Result<Run, String> {
         })
         .collect();
     for s in sims {
+        let positions = s.positions_in_d();
+        let state_hash = s.state_hash();
         let mut records = s.records;
         records.truncate(taps_done as usize + 1);
         let profiles = s
@@ -258,8 +426,8 @@ pub fn run(settings: &Settings, progress: bool) -> Result<Run, String> {
         arms[s.arm].realizations.push(Realization {
             records,
             profiles,
-            positions: s.mc.positions().to_vec(),
-            state_hash: s.mc.state_hash(),
+            positions,
+            state_hash,
         });
     }
     Ok(Run {

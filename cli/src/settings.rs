@@ -2,10 +2,11 @@
 
 use std::path::PathBuf;
 
+use tapsim_kernel::dmd::{Dmd, DmdConfig, HalfSine, STANDARD_GRAVITY};
 use tapsim_kernel::mc::{Mc, McConfig};
 use tapsim_kernel::{ConfigField, Error};
 
-use crate::params::{Params, TapSpec};
+use crate::params::{EngineArg, Params, TapSpec, DMD_ONLY, MC_ONLY};
 
 /// Everything a study needs, every value known and checked.
 #[derive(Clone, Debug, PartialEq)]
@@ -25,8 +26,14 @@ pub struct Settings {
     /// Output directory.
     pub out: PathBuf,
     /// Kernel configuration shared by every realization (`seed` set, `stream` = 0; realization k
-    /// runs with `stream = k`).
+    /// runs with `stream = k`). With `--engine dmd` only its `seed` is used.
     pub mc: McConfig,
+    /// The engine.
+    pub engine: EngineArg,
+    /// DMD configuration (SI units; `seed` set, `stream` = 0), with `--engine dmd`.
+    pub dmd: Option<DmdConfig>,
+    /// DMD: the half-sine tap of each arm (parallel to `arms`).
+    pub dmd_taps: Vec<HalfSine>,
 }
 
 /// The flag that sets a kernel configuration field.
@@ -57,25 +64,25 @@ pub fn flag_of(field: ConfigField) -> &'static str {
         F::ContactTolerance => "--contact-tolerance",
         F::ReferenceParticles => "--reference-particles",
         // DMD fields: the Monte Carlo configuration never names them.
-        F::Diameter
-        | F::Density
-        | F::Stiffness
-        | F::Restitution
-        | F::TangentialStiffness
-        | F::Friction
-        | F::FloorFriction
-        | F::PourFriction
-        | F::Damping
-        | F::TimeStep
-        | F::TapAmplitude
-        | F::TapDuration
-        | F::TapRest
-        | F::SettleEnergy
-        | F::SettleInterval
-        | F::MaxPourSteps
-        | F::ContactCapacity
-        | F::Skin
-        | F::NeighbourCapacity => "--config",
+        F::Diameter => "--diameter",
+        F::Density => "--density",
+        F::Stiffness => "--stiffness",
+        F::Restitution => "--restitution",
+        F::TangentialStiffness => "--tangential-ratio",
+        F::Friction => "--friction",
+        F::FloorFriction => "--floor-friction",
+        F::PourFriction => "--pour-friction",
+        F::Damping => "--damping",
+        F::TimeStep => "--time-step",
+        F::TapAmplitude => "--tap-amplitude",
+        F::TapDuration => "--tap-duration",
+        F::TapRest => "--tap-rest",
+        F::SettleEnergy => "--settle-energy",
+        F::SettleInterval => "--settle-interval",
+        F::MaxPourSteps => "--max-pour-steps",
+        F::ContactCapacity => "--contact-capacity",
+        F::Skin => "--skin",
+        F::NeighbourCapacity => "--neighbour-capacity",
     }
 }
 
@@ -142,13 +149,29 @@ impl Settings {
     /// # Errors
     /// One line naming the flag at fault.
     pub fn resolve(p: Params) -> Result<Settings, String> {
+        let engine = p.engine.unwrap_or(EngineArg::Mc);
+        let foreign = match engine {
+            EngineArg::Mc => (p.set_among(DMD_ONLY), "--engine dmd"),
+            EngineArg::Dmd => (p.set_among(MC_ONLY), "--engine mc"),
+        };
+        if let Some(flag) = foreign.0.first() {
+            return Err(format!("{flag}: only read by {}", foreign.1));
+        }
         let d = McConfig::default();
         let md = d.measure;
-        let arms = p.tap.unwrap_or_default();
+        let dmd_arms = if engine == EngineArg::Dmd {
+            Some(dmd_arms(&p)?)
+        } else {
+            None
+        };
+        let arms = match &dmd_arms {
+            Some((arms, _)) => arms.clone(),
+            None => p.tap.clone().unwrap_or_default(),
+        };
         if arms.is_empty() {
             return Err("--tap: give at least one tap (gamma=G or lambda=L)".into());
         }
-        for a in &arms {
+        for a in p.tap.iter().flatten() {
             a.check()?;
         }
         let mut labels: Vec<String> = arms.iter().map(TapSpec::label).collect();
@@ -176,7 +199,7 @@ impl Settings {
             Some(t) => t,
             None => std::thread::available_parallelism().map_or(1, |n| n.get()),
         };
-        let mut profile_at = p.profile_at.unwrap_or_else(|| vec![0, taps]);
+        let mut profile_at = p.profile_at.clone().unwrap_or_else(|| vec![0, taps]);
         profile_at.sort_unstable();
         profile_at.dedup();
         if let Some(&t) = profile_at.iter().find(|&&t| t > taps) {
@@ -190,7 +213,7 @@ impl Settings {
                 "--profile-bin: must be a finite width > 0 d, got {profile_bin}"
             ));
         }
-        let out = p.out.unwrap_or_else(|| PathBuf::from("tapsim-out"));
+        let out = p.out.clone().unwrap_or_else(|| PathBuf::from("tapsim-out"));
         let mc = McConfig {
             particles: p.particles.unwrap_or(d.particles),
             box_x: p.box_x.unwrap_or(d.box_x),
@@ -224,7 +247,18 @@ impl Settings {
             seed: p.seed.unwrap_or(d.seed),
             stream: 0,
         };
-        let size = Mc::storage_size(&mc).map_err(|e| kernel_message(e, &mc))?;
+        let (dmd, dmd_taps) = match dmd_arms {
+            Some((_, taps)) => {
+                let c = dmd_config(&p, taps[0]);
+                Dmd::storage_size(&c).map_err(|e| dmd_message(e, &c))?;
+                (Some(c), taps)
+            }
+            None => (None, Vec::new()),
+        };
+        let size = match &dmd {
+            Some(c) => Dmd::storage_size(c).map_err(|e| dmd_message(e, c))?,
+            None => Mc::storage_size(&mc).map_err(|e| kernel_message(e, &mc))?,
+        };
         // Every realization of every arm lives at once (the ensemble advances tap by tap).
         let sims = arms.len() as u64 * u64::from(realizations);
         let need = size.bytes() as u64 * sims;
@@ -248,7 +282,162 @@ impl Settings {
             profile_bin,
             out,
             mc,
+            engine,
+            dmd,
+            dmd_taps,
         })
+    }
+}
+
+/// DMD arms: `--tap gamma=Γ` (peak floor acceleration in g, repeatable) or one arm of
+/// `--tap-amplitude` (in d), else the paper's tap; durations from `--tap-duration`/`--tap-rest`.
+fn dmd_arms(p: &Params) -> Result<(Vec<TapSpec>, Vec<HalfSine>), String> {
+    let paper = HalfSine::PAPER;
+    let d = p.diameter.unwrap_or(DmdConfig::default().diameter);
+    let g = p.gravity.unwrap_or(1.0) * STANDARD_GRAVITY;
+    let duration = p.tap_duration.unwrap_or(paper.duration);
+    let rest = p.tap_rest.unwrap_or(paper.rest);
+    if let Some(TapSpec::Lambda(_)) = p
+        .tap
+        .iter()
+        .flatten()
+        .find(|t| matches!(t, TapSpec::Lambda(_)))
+    {
+        return Err("--tap lambda: the DMD engine taps by a half sine; give --tap gamma=Γ or --tap-amplitude".into());
+    }
+    match (&p.tap, p.tap_amplitude) {
+        (Some(_), Some(_)) => {
+            Err("--tap-amplitude: give either --tap gamma=Γ or --tap-amplitude, not both".into())
+        }
+        (Some(arms), None) => {
+            if !(duration.is_finite() && duration > 0.0) {
+                return Err(format!(
+                    "--tap-duration {duration}: must be a finite time > 0 s"
+                ));
+            }
+            if g <= 0.0 {
+                return Err(
+                    "--tap gamma: Γ needs gravity (--gravity > 0); give --tap-amplitude".into(),
+                );
+            }
+            let taps = arms
+                .iter()
+                .map(|a| match a {
+                    TapSpec::Gamma(gamma) => HalfSine::from_gamma(*gamma, duration, rest, g),
+                    TapSpec::Lambda(_) => paper,
+                })
+                .collect();
+            Ok((arms.clone(), taps))
+        }
+        (None, amplitude) => {
+            if let Some(a) = amplitude.filter(|a| !(a.is_finite() && *a > 0.0)) {
+                return Err(format!(
+                    "--tap-amplitude {a}: must be a finite length > 0 d"
+                ));
+            }
+            let tap = HalfSine {
+                amplitude: amplitude.map_or(paper.amplitude, |a| a * d),
+                duration,
+                rest,
+            };
+            let gamma = if g > 0.0 { tap.gamma(g) } else { 0.0 };
+            Ok((vec![TapSpec::Gamma(gamma)], vec![tap]))
+        }
+    }
+}
+
+/// The DMD configuration of the parameters (kernel defaults for what is not given).
+fn dmd_config(p: &Params, tap: HalfSine) -> DmdConfig {
+    let d = DmdConfig::default();
+    DmdConfig {
+        particles: p.particles.unwrap_or(d.particles),
+        box_x: p.box_x.unwrap_or(d.box_x),
+        box_z: p.box_z.unwrap_or(d.box_z),
+        diameter: p.diameter.unwrap_or(d.diameter),
+        density: p.density.unwrap_or(d.density),
+        gravity: p.gravity.map_or(d.gravity, |g| g * STANDARD_GRAVITY),
+        stiffness: p.stiffness.unwrap_or(d.stiffness),
+        restitution: p.restitution.unwrap_or(d.restitution),
+        tangential_ratio: p.tangential_ratio.unwrap_or(d.tangential_ratio),
+        friction: p.friction.unwrap_or(d.friction),
+        floor_friction: p.floor_friction.unwrap_or(d.floor_friction),
+        pour_friction: p.pour_friction.unwrap_or(d.pour_friction),
+        damping: p.damping.unwrap_or(d.damping),
+        time_step: p.time_step.unwrap_or(d.time_step),
+        tap,
+        settle_energy: p.settle_energy.unwrap_or(d.settle_energy),
+        settle_interval: p.settle_interval.unwrap_or(d.settle_interval),
+        max_pour_steps: p.max_pour_steps.unwrap_or(d.max_pour_steps),
+        pour_fraction: p.pour_fraction.unwrap_or(d.pour_fraction),
+        pour_attempts: p.pour_attempts.unwrap_or(d.pour_attempts),
+        contact_capacity: p.contact_capacity.unwrap_or(d.contact_capacity),
+        skin: p.skin.unwrap_or(d.skin),
+        neighbour_capacity: p.neighbour_capacity.unwrap_or(d.neighbour_capacity),
+        grid_height: p.grid_height.unwrap_or(d.grid_height),
+        measure: tapsim_kernel::measure::MeasureConfig {
+            slab_margin: p.slab_margin.unwrap_or(d.measure.slab_margin),
+            contact_tolerance: p.contact_tolerance.unwrap_or(d.measure.contact_tolerance),
+        },
+        seed: p.seed.unwrap_or(d.seed),
+        stream: 0,
+    }
+}
+
+/// The value of a DMD configuration field, as the user wrote it (lengths in d, gravity in g).
+fn dmd_value_of(field: ConfigField, c: &DmdConfig) -> String {
+    use ConfigField as F;
+    match field {
+        F::Particles => c.particles.to_string(),
+        F::BoxX => c.box_x.to_string(),
+        F::BoxZ => c.box_z.to_string(),
+        F::Gravity => (c.gravity / STANDARD_GRAVITY).to_string(),
+        F::PourFraction => c.pour_fraction.to_string(),
+        F::PourAttempts => c.pour_attempts.to_string(),
+        F::GridHeight => c.grid_height.to_string(),
+        F::SlabMargin => c.measure.slab_margin.to_string(),
+        F::ContactTolerance => c.measure.contact_tolerance.to_string(),
+        F::Diameter => c.diameter.to_string(),
+        F::Density => c.density.to_string(),
+        F::Stiffness => c.stiffness.to_string(),
+        F::Restitution => c.restitution.to_string(),
+        F::TangentialStiffness => c.tangential_ratio.to_string(),
+        F::Friction => c.friction.to_string(),
+        F::FloorFriction => c.floor_friction.to_string(),
+        F::PourFriction => c.pour_friction.to_string(),
+        F::Damping => c.damping.to_string(),
+        F::TimeStep => c.time_step.to_string(),
+        F::TapAmplitude => (c.tap.amplitude / c.diameter).to_string(),
+        F::TapDuration => c.tap.duration.to_string(),
+        F::TapRest => c.tap.rest.to_string(),
+        F::SettleEnergy => c.settle_energy.to_string(),
+        F::SettleInterval => c.settle_interval.to_string(),
+        F::MaxPourSteps => c.max_pour_steps.to_string(),
+        F::ContactCapacity => c.contact_capacity.to_string(),
+        F::Skin => c.skin.to_string(),
+        F::NeighbourCapacity => c.neighbour_capacity.to_string(),
+        _ => String::new(),
+    }
+}
+
+/// One line for a DMD validation error, naming the flag.
+fn dmd_message(e: Error, c: &DmdConfig) -> String {
+    match e {
+        Error::InvalidConfig(ConfigField::TimeStep) => format!(
+            "--time-step {}: must be 0 (automatic) or a time step ≤ t_c/10 of the collision time",
+            c.time_step
+        ),
+        Error::InvalidConfig(ConfigField::TapAmplitude) => format!(
+            "--tap-amplitude / --tap gamma: amplitude {} d out of range",
+            c.tap.amplitude / c.diameter
+        ),
+        Error::InvalidConfig(field) => {
+            format!("{} {}: value out of range", flag_of(field), dmd_value_of(field, c))
+        }
+        Error::BoxTooSmall => format!(
+            "--box-x {} / --box-z {}: box too small for the DMD cell list (each side needs at least 3 (1 + skin) d)",
+            c.box_x, c.box_z
+        ),
+        other => format!("invalid DMD configuration: {other}"),
     }
 }
 
