@@ -216,5 +216,108 @@ fn measures(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, mc_trial, mc_scaling, mc_tap, measures);
+/// A C-ABI simulation in a Rust-owned buffer (`tapsim_mc_init`), configured like [`runner`] over
+/// `bed` when `settle` is set (a never-ending fixed-δ settle), else the paper preset with `bed`
+/// imported.
+struct CSim {
+    sim: *mut tapsim::mc::tapsim_mc,
+    _buffer: Vec<u64>,
+}
+
+impl CSim {
+    fn new(bed: &[[f64; 3]], beta: f64, delta: f64, settle: bool) -> CSim {
+        use tapsim::mc::*;
+        let mut config = tapsim_mc_config_default();
+        if settle {
+            config.beta = beta;
+            config.adapt = 0;
+            config.delta_tap = delta;
+            config.fraction_tolerance = f64::MIN_POSITIVE;
+            config.height_tolerance = f64::MIN_POSITIVE;
+            config.max_trials = u64::MAX;
+        }
+        let mut need = 0usize;
+        let mut sim = std::ptr::null_mut();
+        // SAFETY: valid pointers to live locals; the buffer outlives the handle (same struct).
+        let buffer = unsafe {
+            assert_eq!(
+                tapsim_mc_storage_size(&config, &mut need),
+                tapsim::TAPSIM_OK
+            );
+            let mut buffer = vec![0u64; need.div_ceil(8)];
+            let status = tapsim_mc_init(buffer.as_mut_ptr().cast(), need, &config, &mut sim);
+            assert_eq!(status, tapsim::TAPSIM_OK);
+            let flat = bed.as_flattened();
+            assert_eq!(
+                tapsim_mc_set_positions(sim, flat.as_ptr(), flat.len()),
+                tapsim::TAPSIM_OK
+            );
+            if settle {
+                let p = std::ptr::null_mut();
+                assert_eq!(
+                    tapsim_mc_begin_tap(sim, tapsim::types::TAPSIM_TAP_LIFT, 1e-12, p),
+                    tapsim::TAPSIM_OK
+                );
+                assert_eq!(tapsim_mc_advance(sim, 1, p), tapsim::TAPSIM_OK);
+            }
+            buffer
+        };
+        CSim {
+            sim,
+            _buffer: buffer,
+        }
+    }
+}
+
+/// The `mc_trial/paper` and `mc_tap/gamma_0.25` workloads again, through the C ABI
+/// (`tapsim_mc_advance`, `tapsim_mc_set_positions` + `tapsim_mc_tap`), to show its overhead.
+fn capi(c: &mut Criterion) {
+    use tapsim::mc::*;
+    let beds = beds();
+    let mut g = c.benchmark_group("capi");
+    g.throughput(Throughput::Elements(TRIALS))
+        .sample_size(30)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(4));
+    let trial = CSim::new(&beds.poured, f64::INFINITY, PAPER_DELTA, true);
+    let mut progress = std::mem::MaybeUninit::<tapsim::tapsim_mc_progress>::uninit();
+    g.bench_function("mc_trial_paper", |b| {
+        b.iter(|| {
+            // SAFETY: a live handle and a writable progress.
+            let s = unsafe { tapsim_mc_advance(trial.sim, TRIALS, progress.as_mut_ptr()) };
+            assert_eq!(s, tapsim::TAPSIM_OK);
+            black_box(&progress);
+        })
+    });
+    g.throughput(Throughput::Elements(1))
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(12));
+    let tap = CSim::new(&beds.poured, 0.0, 0.0, false);
+    let flat = beds.poured.as_flattened();
+    g.bench_function("mc_tap_gamma_0.25", |b| {
+        b.iter_custom(|iters| {
+            let mut spent = Duration::ZERO;
+            for _ in 0..iters {
+                // SAFETY: a live handle, a readable bed and a writable progress.
+                unsafe {
+                    let s = tapsim_mc_set_positions(tap.sim, flat.as_ptr(), flat.len());
+                    assert_eq!(s, tapsim::TAPSIM_OK);
+                    let t = Instant::now();
+                    let s = tapsim_mc_tap(
+                        tap.sim,
+                        tapsim::types::TAPSIM_TAP_LIFT,
+                        0.25,
+                        progress.as_mut_ptr(),
+                    );
+                    spent += t.elapsed();
+                    assert_eq!(s, tapsim::TAPSIM_OK);
+                }
+            }
+            spent
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, mc_trial, mc_scaling, mc_tap, measures, capi);
 criterion_main!(benches);
