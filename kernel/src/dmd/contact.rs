@@ -204,7 +204,15 @@ fn stiffness(kt0: f64, travelled: f64, room: f64) -> f64 {
         return 0.0;
     }
     let base = (1.0 - travelled / room).clamp(0.0, 1.0);
-    kt0 * libm::cbrt(base)
+    // cbrt(1) = 1 and cbrt(0) = 0 exactly: skip the call there (after a slip reversal the
+    // travelled distance is exactly 0), with the same bits.
+    if base == 1.0 {
+        kt0
+    } else if base == 0.0 {
+        kt0 * base
+    } else {
+        kt0 * libm::cbrt(base)
+    }
 }
 
 /// Elastic energy of the tangential spring, `|T|²/(2 K_T0)` (J): exact for the linear part of the
