@@ -440,6 +440,10 @@ pub(crate) fn forces(
     for i in 0..pos.len() {
         let base = i * cap;
         let planned = c.plan_count[i] as usize;
+        // i's own sums are kept in registers over its contacts (every partner j > i, so no
+        // contact of this loop writes them): the same additions in the same order.
+        let (pi, vi, oi) = (pos[i], vel[i], omega[i]);
+        let (mut fi, mut ti) = (force[i], torque[i]);
         for k in 0..planned {
             let j = c.plan_partner[base + k] as usize;
             let from = c.plan_from[base + k];
@@ -450,7 +454,7 @@ pub(crate) fn forces(
             } else {
                 History::load(&c.history[base + from as usize])
             };
-            let s = separation(w, &pos[i], &pos[j]);
+            let s = separation(w, &pi, &pos[j]);
             let dist = libm::sqrt(dot(&s, &s));
             let alpha = w.diameter - dist;
             let n = if dist > 0.0 {
@@ -460,13 +464,10 @@ pub(crate) fn forces(
             };
             let elastic =
                 contact::normal_force(law.k1, law.k2, law.plastic, alpha, &mut h.alpha_max);
-            let (vi, vj) = (&vel[i], &vel[j]);
+            let vj = &vel[j];
             let spin = {
-                let o = [
-                    omega[i][0] + omega[j][0],
-                    omega[i][1] + omega[j][1],
-                    omega[i][2] + omega[j][2],
-                ];
+                let oj = &omega[j];
+                let o = [oi[0] + oj[0], oi[1] + oj[1], oi[2] + oj[2]];
                 cross(&o, &n)
             };
             let rel = [
@@ -490,15 +491,18 @@ pub(crate) fn forces(
             ];
             let rn = [r * n[0], r * n[1], r * n[2]];
             let tq = cross(&rn, &t);
+            let (fj, tj) = (&mut force[j], &mut torque[j]);
             for a in 0..3 {
-                force[i][a] += f[a];
-                force[j][a] -= f[a];
-                torque[i][a] += tq[a];
-                torque[j][a] += tq[a];
+                fi[a] += f[a];
+                fj[a] -= f[a];
+                ti[a] += tq[a];
+                tj[a] += tq[a];
             }
             c.history[base + k] = h.store();
             c.partner[base + k] = j as u32;
         }
+        force[i] = fi;
+        torque[i] = ti;
         c.count[i] = planned as u32;
 
         // The floor: a sphere of infinite mass and radius below i, n = −ŷ.
