@@ -444,15 +444,20 @@ pub(crate) fn forces(
         // contact of this loop writes them): the same additions in the same order.
         let (pi, vi, oi) = (pos[i], vel[i], omega[i]);
         let (mut fi, mut ti) = (force[i], torque[i]);
+        // i's slots, sliced once (one bounds check per particle, not per contact).
+        let plan_partner = &c.plan_partner[base..base + planned];
+        let plan_from = &c.plan_from[base..base + planned];
+        let history = &mut c.history[base..base + cap];
+        let partner = &mut c.partner[base..base + planned];
         for k in 0..planned {
-            let j = c.plan_partner[base + k] as usize;
-            let from = c.plan_from[base + k];
+            let j = plan_partner[k] as usize;
+            let from = plan_from[k];
             // Survivors are planned in slot order, so `from ≥ k`: the copy never overwrites a
             // history still to be read.
             let mut h = if from == NEW {
                 History::FRESH
             } else {
-                History::load(&c.history[base + from as usize])
+                History::load(&history[from as usize])
             };
             let s = separation(w, &pi, &pos[j]);
             let dist = libm::sqrt(dot(&s, &s));
@@ -498,8 +503,8 @@ pub(crate) fn forces(
                 ti[a] += tq[a];
                 tj[a] += tq[a];
             }
-            c.history[base + k] = h.store();
-            c.partner[base + k] = j as u32;
+            history[k] = h.store();
+            partner[k] = j as u32;
         }
         force[i] = fi;
         torque[i] = ti;
