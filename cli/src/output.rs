@@ -301,9 +301,9 @@ fn tap_json(tap: &Shake) -> Value {
     match tap {
         Shake::Mc(Tap::Lift { gamma }) => json!({ "kind": "gamma", "gamma": gamma }),
         Shake::Mc(Tap::Dilate { lambda }) => json!({ "kind": "lambda", "lambda": lambda }),
-        Shake::Dmd(h) => json!({
+        Shake::Dmd(h, g) => json!({
             "kind": "half-sine",
-            "gamma_peak_acceleration_g": h.gamma(STANDARD_GRAVITY),
+            "gamma_peak_acceleration_g": gamma_of(h, *g),
             "amplitude_m": h.amplitude,
             "duration_s": h.duration,
             "rest_s": h.rest,
@@ -459,7 +459,7 @@ fn dmd_json(c: &DmdConfig, arm: &Arm, rows: &[Row]) -> Value {
         "lengths": "converted from m to units of d = diameter_m in every output",
         "diameter_m": c.diameter,
         "steps_per_tap": match arm.tap {
-            Shake::Dmd(h) => Some(h.steps(dmd_time_step(c))),
+            Shake::Dmd(h, _) => Some(h.steps(dmd_time_step(c))),
             Shake::Mc(_) => None,
         },
         "time_step_s": dmd_time_step(c),
@@ -470,6 +470,11 @@ fn dmd_json(c: &DmdConfig, arm: &Arm, rows: &[Row]) -> Value {
         "force_bearing_per_particle_mean": rows.iter().map(|r| r.force_bearing_mean).collect::<Vec<_>>(),
         "poured_kinetic_per_realization": arm.realizations.iter().map(|r| r.records.first().map(|x| x.kinetic)).collect::<Vec<_>>(),
     })
+}
+
+/// Γ = a (π/τ)²/g of a DMD tap under gravity `g` (m/s²); none without gravity.
+fn gamma_of(h: &tapsim_kernel::dmd::HalfSine, g: f64) -> Option<f64> {
+    (g > 0.0).then(|| h.gamma(g))
 }
 
 /// The time step a DMD configuration runs at (the automatic t_c/50 resolved).
@@ -486,7 +491,10 @@ fn tap_title(tap: &Shake) -> String {
     match tap {
         Shake::Mc(Tap::Lift { gamma }) => format!("γ = {gamma}"),
         Shake::Mc(Tap::Dilate { lambda }) => format!("λ = {}", round(*lambda, 6)),
-        Shake::Dmd(h) => format!("DMD Γ = {}", round(h.gamma(STANDARD_GRAVITY), 4)),
+        Shake::Dmd(h, g) => match gamma_of(h, *g) {
+            Some(gamma) => format!("DMD Γ = {}", round(gamma, 4)),
+            None => format!("DMD a = {} mm", round(h.amplitude * 1e3, 4)),
+        },
     }
 }
 
@@ -645,7 +653,7 @@ pub fn write_run(settings: &Settings, run: &Run) -> Result<Vec<PathBuf>, String>
         let (kind, x) = match arm.tap {
             Shake::Mc(Tap::Lift { gamma }) => ("gamma", gamma),
             Shake::Mc(Tap::Dilate { lambda }) => ("lambda", lambda),
-            Shake::Dmd(h) => ("half-sine-gamma", h.gamma(STANDARD_GRAVITY)),
+            Shake::Dmd(h, g) => ("half-sine-gamma", gamma_of(&h, g).unwrap_or(0.0)),
         };
         if let Some(last) = r.rows.last() {
             let _ = writeln!(
@@ -666,7 +674,7 @@ pub fn write_run(settings: &Settings, run: &Run) -> Result<Vec<PathBuf>, String>
         .zip(&results)
         .filter_map(|(a, r)| match a.tap {
             Shake::Mc(Tap::Lift { gamma }) => r.rows.last().map(|row| (gamma, row)),
-            Shake::Dmd(h) => r.rows.last().map(|row| (h.gamma(STANDARD_GRAVITY), row)),
+            Shake::Dmd(h, g) => gamma_of(&h, g).and_then(|x| r.rows.last().map(|row| (x, row))),
             Shake::Mc(Tap::Dilate { .. }) => None,
         })
         .collect();
@@ -714,7 +722,7 @@ pub fn write_run(settings: &Settings, run: &Run) -> Result<Vec<PathBuf>, String>
     );
     let gamma = run.arms.iter().find_map(|a| match a.tap {
         Shake::Mc(Tap::Lift { gamma }) => Some(gamma),
-        Shake::Mc(Tap::Dilate { .. }) | Shake::Dmd(_) => None,
+        Shake::Mc(Tap::Dilate { .. }) | Shake::Dmd(..) => None,
     });
     if let Some(gamma) = gamma {
         obj.insert(
@@ -743,7 +751,7 @@ fn injected_energy(tap: &Shake, rows: &[Row]) -> Option<f64> {
     }
     let before = &rows[..rows.len() - 1];
     Some(match tap {
-        Shake::Dmd(_) => return None,
+        Shake::Dmd(..) => return None,
         Shake::Mc(Tap::Lift { gamma }) => *gamma,
         Shake::Mc(Tap::Dilate { lambda }) => {
             before

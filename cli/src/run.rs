@@ -69,8 +69,8 @@ pub struct Realization {
 pub enum Shake {
     /// A Monte Carlo lift or dilation.
     Mc(Tap),
-    /// A DMD half-sine floor tap (SI units).
-    Dmd(HalfSine),
+    /// A DMD half-sine floor tap (SI units) under gravity `g` (m/s²), which sets its Γ.
+    Dmd(HalfSine, f64),
 }
 
 /// One arm: a tap and its M realizations.
@@ -206,7 +206,7 @@ impl Sim<'_> {
                 let p = mc.tap(tap).map_err(|e| format!("tap {t}: {e}"))?;
                 Ok((p.trials, p.outcome))
             }
-            (Engine::Dmd(dmd), Shake::Dmd(tap)) => {
+            (Engine::Dmd(dmd), Shake::Dmd(tap, _)) => {
                 dmd.begin_tap_with(tap)
                     .map_err(|e| format!("tap {t}: {e}"))?;
                 let mut steps = 0;
@@ -365,8 +365,12 @@ pub fn run(settings: &Settings, progress: bool) -> Result<Run, String> {
         TapSpec::Lambda(_) => None,
     });
     let auto_lambda = equal_energy_lambda(gamma.unwrap_or(0.0), poured_mean_height);
-    let taps: Vec<Shake> = if settings.dmd.is_some() {
-        settings.dmd_taps.iter().map(|t| Shake::Dmd(*t)).collect()
+    let taps: Vec<Shake> = if let Some(c) = &settings.dmd {
+        settings
+            .dmd_taps
+            .iter()
+            .map(|t| Shake::Dmd(*t, c.gravity))
+            .collect()
     } else {
         settings
             .arms
