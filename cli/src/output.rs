@@ -451,11 +451,11 @@ pub fn write_arm(
     Ok(ArmOutput { rows, fit })
 }
 
-/// The DMD extras of a summary: how the state hash is formed for now, and the kinetic energy left
+/// The DMD extras of a summary: what the state hash covers, and the kinetic energy left
 /// at the end of each tap's rest (PHYSICS.md §2: the paper's 0.3 s rest is not quiescent).
 fn dmd_json(c: &DmdConfig, arm: &Arm, rows: &[Row]) -> Value {
     json!({
-        "state_hash": "FNV-1a 64 over the final positions in m (the kernel's positions, not the d-scaled ones of final_<k>.xyz); stands in for the DMD state hash, which is not in this build",
+        "state_hash": "the DMD engine's state hash (positions, velocities, spins, forces, contact history, floor, counters)",
         "lengths": "converted from m to units of d = diameter_m in every output",
         "diameter_m": c.diameter,
         "steps_per_tap": match arm.tap {

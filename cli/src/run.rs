@@ -16,7 +16,6 @@ use tapsim_kernel::dmd::{self, Dmd, HalfSine};
 use tapsim_kernel::mc::{Mc, McConfig, Outcome, Tap};
 use tapsim_kernel::Storage;
 
-use crate::output::positions_fnv1a64;
 use crate::params::TapSpec;
 use crate::settings::Settings;
 
@@ -59,8 +58,7 @@ pub struct Realization {
     pub profiles: Vec<(u32, Vec<f64>)>,
     /// Final positions, in d.
     pub positions: Vec<[f64; 3]>,
-    /// The kernel's state hash at the end (`Mc::state_hash`); for DMD, until the DMD engine
-    /// has a state hash, FNV-1a 64 over its positions in m ([`positions_fnv1a64`]).
+    /// The kernel's state hash at the end (`Mc::state_hash` or `Dmd::state_hash`).
     pub state_hash: u64,
 }
 
@@ -238,8 +236,7 @@ impl Sim<'_> {
     fn state_hash(&self) -> u64 {
         match &self.engine {
             Engine::Mc(mc) => mc.state_hash(),
-            // Stand-in until the DMD engine has its own state hash: the positions' digest.
-            Engine::Dmd(dmd) => positions_fnv1a64(dmd.positions()),
+            Engine::Dmd(dmd) => dmd.state_hash(),
         }
     }
 
