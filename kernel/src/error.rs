@@ -120,3 +120,17 @@ impl fmt::Display for Error {
         }
     }
 }
+
+/// `Ok` if `ok`, else the configuration error naming `field`: the validators of every engine.
+pub(crate) fn check(ok: bool, field: ConfigField) -> Result<(), Error> {
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::InvalidConfig(field))
+    }
+}
+
+/// `x` must be finite and > 0.
+pub(crate) fn positive(x: f64, field: ConfigField) -> Result<(), Error> {
+    check(x.is_finite() && x > 0.0, field)
+}

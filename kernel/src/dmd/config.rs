@@ -1,5 +1,6 @@
 //! DMD configuration: the paper preset of PHYSICS.md §2 (SI units), validation, derived values.
 
+use crate::error::{check, positive};
 use crate::grid::{GridDims, NeighbourGrid};
 use crate::measure::{self, MeasureConfig};
 use crate::{ConfigField, Error, StorageSize, World};
@@ -213,18 +214,6 @@ pub(crate) struct Derived {
     pub grid_height: f64,
     /// m g d, the energy unit of the settle threshold, in J.
     pub energy_unit: f64,
-}
-
-fn check(ok: bool, field: ConfigField) -> Result<(), Error> {
-    if ok {
-        Ok(())
-    } else {
-        Err(Error::InvalidConfig(field))
-    }
-}
-
-fn positive(x: f64, field: ConfigField) -> Result<(), Error> {
-    check(x.is_finite() && x > 0.0, field)
 }
 
 fn non_negative(x: f64, field: ConfigField) -> Result<(), Error> {

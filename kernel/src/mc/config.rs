@@ -1,5 +1,6 @@
 //! Monte Carlo configuration: PHYSICS.md §1 defaults, validation, and the values derived from it.
 
+use crate::error::{check, positive};
 use crate::grid::{GridDims, NeighbourGrid};
 use crate::measure::{self, MeasureConfig};
 use crate::{ConfigField, Error, StorageSize, World};
@@ -146,18 +147,6 @@ pub(crate) struct Derived {
     /// Highest allowed center height, `ceiling − R` (+∞ for an open top).
     pub top: f64,
     pub grid_height: f64,
-}
-
-fn check(ok: bool, field: ConfigField) -> Result<(), Error> {
-    if ok {
-        Ok(())
-    } else {
-        Err(Error::InvalidConfig(field))
-    }
-}
-
-fn positive(x: f64, field: ConfigField) -> Result<(), Error> {
-    check(x.is_finite() && x > 0.0, field)
 }
 
 impl McConfig {
