@@ -277,9 +277,7 @@ pub unsafe extern "C" fn tapsim_dmd_begin_pour(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.dmd.begin_pour())?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }
@@ -304,9 +302,7 @@ pub unsafe extern "C" fn tapsim_dmd_begin_tap(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.dmd.begin_tap())?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }
@@ -330,9 +326,7 @@ pub unsafe extern "C" fn tapsim_dmd_begin_run(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.dmd.begin_run(steps))?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }
@@ -361,9 +355,7 @@ pub unsafe extern "C" fn tapsim_dmd_advance(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.dmd.advance(budget))?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }
@@ -401,9 +393,7 @@ pub unsafe extern "C" fn tapsim_dmd_pour(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.dmd.pour())?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }
@@ -425,9 +415,7 @@ pub unsafe extern "C" fn tapsim_dmd_tap(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.dmd.tap())?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }

@@ -292,9 +292,7 @@ pub unsafe extern "C" fn tapsim_mc_begin_pour(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.mc.begin_pour())?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }
@@ -322,9 +320,7 @@ pub unsafe extern "C" fn tapsim_mc_begin_tap(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.mc.begin_tap(tap))?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }
@@ -348,9 +344,7 @@ pub unsafe extern "C" fn tapsim_mc_begin_settle(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.mc.begin_settle())?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }
@@ -380,9 +374,7 @@ pub unsafe extern "C" fn tapsim_mc_advance(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.mc.advance(budget))?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }
@@ -420,9 +412,7 @@ pub unsafe extern "C" fn tapsim_mc_pour(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.mc.pour())?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }
@@ -447,9 +437,7 @@ pub unsafe extern "C" fn tapsim_mc_tap(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.mc.tap(tap))?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }
@@ -471,9 +459,7 @@ pub unsafe extern "C" fn tapsim_mc_settle(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.mc.settle())?;
-        if let Some(out) = out {
-            out.write(p.into());
-        }
+        ptr::write_optional(out, p.into());
         Ok(())
     })
 }

@@ -67,6 +67,13 @@ impl<T> Out<T> {
     }
 }
 
+/// Writes `value` to an output the caller may have left NULL (see [`optional_output`]).
+pub(crate) fn write_optional<T>(out: Option<Out<T>>, value: T) {
+    if let Some(out) = out {
+        out.write(value);
+    }
+}
+
 /// Checks `p` for `bytes` bytes of `T`: not NULL, aligned, inside the address space, outside
 /// `avoid`.
 fn check<T>(p: *const T, bytes: usize, avoid: &Region) -> Result<NonNull<T>, tapsim_status> {
