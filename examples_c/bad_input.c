@@ -11,31 +11,10 @@
 #include <string.h>
 
 #include "example.h"
+#include "checks.h"
 
 #define N 300
 #define LEN (3 * N)
-
-static unsigned checks, failures;
-
-#define EXPECT(call, want)                                                                     \
-    do {                                                                                       \
-        tapsim_status got_ = (call);                                                           \
-        checks++;                                                                              \
-        if (got_ != (want)) {                                                                  \
-            failures++;                                                                        \
-            fprintf(stderr, "%s:%d: %s gave %u (%s), want %s\n", __FILE__, __LINE__, #call,    \
-                    (unsigned)got_, tapsim_status_str(got_), #want);                          \
-        }                                                                                      \
-    } while (0)
-
-#define CHECK(cond)                                                                            \
-    do {                                                                                       \
-        checks++;                                                                              \
-        if (!(cond)) {                                                                         \
-            failures++;                                                                        \
-            fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond);           \
-        }                                                                                      \
-    } while (0)
 
 /* What must not change when a call is refused. */
 typedef struct {
