@@ -1,6 +1,7 @@
 //! Helpers shared by tapsim's integration tests and benches (not part of the library).
 #![deny(missing_docs)]
 
+use tapsim_kernel::dmd::Dmd;
 use tapsim_kernel::mc::{Mc, McConfig};
 use tapsim_kernel::{Error, Storage};
 
@@ -62,4 +63,33 @@ pub mod golden {
             ..McConfig::default()
         }
     }
+}
+
+/// Every bit of a DMD simulation's dynamic state visible through the API: positions, velocities,
+/// spins, forces, floor, step count and every contact's history, for bit-for-bit comparisons.
+pub fn dmd_bits(sim: &Dmd<'_>) -> Vec<u64> {
+    let vectors = [
+        sim.positions(),
+        sim.velocities(),
+        sim.angular_velocities(),
+        sim.forces(),
+    ];
+    let mut out: Vec<u64> = vectors
+        .iter()
+        .flat_map(|v| v.iter().flatten().map(|x| x.to_bits()))
+        .collect();
+    let f = sim.floor();
+    out.extend([f.height.to_bits(), f.velocity.to_bits(), sim.steps()]);
+    for i in 0..sim.positions().len() {
+        if let Some(h) = sim.floor_history(i) {
+            out.extend(h.store().map(f64::to_bits));
+        }
+        for j in i + 1..sim.positions().len() {
+            if let Some(h) = sim.pair_history(i, j) {
+                out.push(j as u64);
+                out.extend(h.store().map(f64::to_bits));
+            }
+        }
+    }
+    out
 }

@@ -4,6 +4,7 @@
 
 use tapsim_kernel::dmd::{Dmd, DmdConfig, FloorTable, HalfSine, Operation, Outcome};
 use tapsim_kernel::{ConfigField, Error, Storage};
+use tapsim_suite::dmd_bits as bits;
 
 fn new_dmd(config: &DmdConfig) -> Dmd<'static> {
     let size = Dmd::storage_size(config).expect("valid config");
@@ -19,34 +20,6 @@ fn small() -> DmdConfig {
         box_z: 4.0,
         ..DmdConfig::default()
     }
-}
-
-/// Every bit of the dynamic state visible through the API.
-fn bits(sim: &Dmd<'_>) -> Vec<u64> {
-    let vectors = [
-        sim.positions(),
-        sim.velocities(),
-        sim.angular_velocities(),
-        sim.forces(),
-    ];
-    let mut out: Vec<u64> = vectors
-        .iter()
-        .flat_map(|v| v.iter().flatten().map(|x| x.to_bits()))
-        .collect();
-    let f = sim.floor();
-    out.extend([f.height.to_bits(), f.velocity.to_bits(), sim.steps()]);
-    for i in 0..sim.positions().len() {
-        if let Some(h) = sim.floor_history(i) {
-            out.extend(h.store().map(f64::to_bits));
-        }
-        for j in i + 1..sim.positions().len() {
-            if let Some(h) = sim.pair_history(i, j) {
-                out.push(j as u64);
-                out.extend(h.store().map(f64::to_bits));
-            }
-        }
-    }
-    out
 }
 
 /// Advances the current operation to its end with the budgets cycled from `budgets`.

@@ -32,30 +32,7 @@ fn snapshot(sim: &Dmd<'_>) -> Vec<u8> {
 
 /// Every bit of the dynamic state visible through the API, and the snapshot bytes.
 fn bits(sim: &Dmd<'_>) -> (Vec<u64>, Vec<u8>) {
-    let vectors = [
-        sim.positions(),
-        sim.velocities(),
-        sim.angular_velocities(),
-        sim.forces(),
-    ];
-    let mut out: Vec<u64> = vectors
-        .iter()
-        .flat_map(|v| v.iter().flatten().map(|x| x.to_bits()))
-        .collect();
-    let f = sim.floor();
-    out.extend([f.height.to_bits(), f.velocity.to_bits(), sim.steps()]);
-    for i in 0..sim.positions().len() {
-        if let Some(h) = sim.floor_history(i) {
-            out.extend(h.store().map(f64::to_bits));
-        }
-        for j in i + 1..sim.positions().len() {
-            if let Some(h) = sim.pair_history(i, j) {
-                out.push(j as u64);
-                out.extend(h.store().map(f64::to_bits));
-            }
-        }
-    }
-    (out, snapshot(sim))
+    (tapsim_suite::dmd_bits(sim), snapshot(sim))
 }
 
 /// Runs the current operation to its end.
