@@ -636,6 +636,14 @@ typedef struct tapsim_dmd_progress {
 } tapsim_dmd_progress;
 
 /**
+ * The floor of step `step` of a host path, for `tapsim_dmd_advance_path_callback`: write the
+ * floor position at the end of the step to `*y` (m) and its velocity to `*ydot` (m/s), then
+ * return 0; return any other value to refuse the step. `user` is the pointer the host passed,
+ * untouched.
+ */
+typedef int32_t (*tapsim_dmd_floor_callback)(void *user, uint64_t step, double *y, double *ydot);
+
+/**
  * Measures of a DMD bed, in SI units: heights and slab bounds in m, energies in J.
  */
 typedef struct tapsim_dmd_measures {
@@ -1139,6 +1147,12 @@ typedef struct tapsim_mc_info {
 #define TAPSIM_ERR_ALIASED 10
 
 /**
+ * A host callback returned non-zero (`tapsim_dmd_advance_path_callback`): the step it was asked
+ * for was not taken.
+ */
+#define TAPSIM_ERR_CALLBACK 11
+
+/**
  * A configuration field is out of range (NaN, infinite, zero, negative or too large).
  */
 #define TAPSIM_ERR_INVALID_CONFIG 100
@@ -1362,14 +1376,164 @@ tapsim_status tapsim_dmd_begin_run(struct tapsim_dmd *sim,
                                    struct tapsim_dmd_progress *progress);
 
 /**
+ * Starts a half-sine tap of amplitude `amplitude` (a, in m, 0 ..= 1000), duration `duration`
+ * (τ, in s, > 0 and ≤ 10⁶) and rest `rest` (t_r, in s, 0 ..= 10⁶), in place of the configured
+ * one: for steps k = 1 ..= round((τ + t_r)/Δt) the floor is at `a sin(π kΔt/τ)` while kΔt ≤ τ
+ * and at rest at 0 after (the last step always at 0). It counts as a tap (`taps` in the measures)
+ * exactly like `tapsim_dmd_begin_tap`, which it equals bit for bit when given the configured
+ * `tap_amplitude`, `tap_duration` and `tap_rest`. Run it with `tapsim_dmd_advance`; `progress`
+ * (may be NULL) receives the progress.
+ *
+ * # Errors
+ * `TAPSIM_ERR_INVALID_ARGUMENT` (a NaN or infinite value, a < 0, τ ≤ 0, t_r < 0, a value above
+ * its limit, a tap shorter than one step or longer than 2⁵³ steps, or the floor not at rest at
+ * 0), `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY`; handle errors as `tapsim_dmd_begin_pour`.
+ *
+ * # Safety
+ * As `tapsim_dmd_begin_pour`.
+ */
+tapsim_status tapsim_dmd_begin_tap_with(struct tapsim_dmd *sim,
+                                        double amplitude,
+                                        double duration,
+                                        double rest,
+                                        struct tapsim_dmd_progress *progress);
+
+/**
+ * Starts a half-sine tap of peak acceleration Γ g (`gamma` = Γ ≥ 0, g the configured gravity),
+ * duration `duration` (τ, in s) and rest `rest` (t_r, in s): `tapsim_dmd_begin_tap_with` with
+ * amplitude a = Γ g (τ/π)², in m (Γ = 2.03 with the paper's τ = 1/15 s gives its a = 8.97 mm).
+ *
+ * # Errors
+ * `TAPSIM_ERR_INVALID_ARGUMENT` (Γ NaN, infinite or negative, gravity 0 — Γ is in units of g —
+ * or the tap `tapsim_dmd_begin_tap_with` refuses), `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY`; handle
+ * errors as `tapsim_dmd_begin_pour`.
+ *
+ * # Safety
+ * As `tapsim_dmd_begin_pour`.
+ */
+tapsim_status tapsim_dmd_begin_tap_gamma(struct tapsim_dmd *sim,
+                                         double gamma,
+                                         double duration,
+                                         double rest,
+                                         struct tapsim_dmd_progress *progress);
+
+/**
+ * Writes to `*y` (m) and `*ydot` (m/s) the floor a half-sine tap of `amplitude`, `duration` and
+ * `rest` (as in `tapsim_dmd_begin_tap_with`) sets at the end of its step `step` (1 ..= its
+ * round((τ + t_r)/Δt) steps), computed by tapsim itself: the same bits the built-in tap uses.
+ * For a host that builds a floor path from the built-in tap (a table, or a callback that
+ * changes part of it): the host's own `sin` and `cos` may differ from tapsim's in the last bit at
+ * some step times, and the bed then follows another trajectory. Changes nothing.
+ *
+ * # Errors
+ * `TAPSIM_ERR_INVALID_ARGUMENT` (a tap `tapsim_dmd_begin_tap_with` refuses, or `step` outside
+ * 1 ..= the tap's steps); `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`;
+ * handle errors as `tapsim_dmd_begin_pour`.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `y` and `ydot` are NULL or writable.
+ */
+tapsim_status tapsim_dmd_tap_floor(struct tapsim_dmd *sim,
+                                   double amplitude,
+                                   double duration,
+                                   double rest,
+                                   uint64_t step,
+                                   double *y,
+                                   double *ydot);
+
+/**
+ * Starts a host-given floor path of `steps` steps (≥ 1): the host moves the floor, one position
+ * and velocity per step, through `tapsim_dmd_advance_path_table` or
+ * `tapsim_dmd_advance_path_callback` (`tapsim_dmd_advance` refuses a path). The floor starts
+ * where it is; it is not a tap (the tap count is unchanged). `progress` (may be NULL) receives
+ * the progress.
+ *
+ * # Errors
+ * `TAPSIM_ERR_INVALID_ARGUMENT` (0 steps), `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY`; handle errors
+ * as `tapsim_dmd_begin_pour`.
+ *
+ * # Safety
+ * As `tapsim_dmd_begin_pour`.
+ */
+tapsim_status tapsim_dmd_begin_path(struct tapsim_dmd *sim,
+                                    uint64_t steps,
+                                    struct tapsim_dmd_progress *progress);
+
+/**
+ * Runs the host path in progress for at most `budget` steps, the floor read from `table`: `rows`
+ * rows of two doubles, y_f (m) then ẏ_f (m/s), row k − 1 the floor at the end of step k of the
+ * path (k = 1 ..= the path's steps). The table is the whole path from its first step, indexed by
+ * the path's own step counter (not a window starting where the last call stopped): pass the same
+ * table to every call until `progress.done` is 1. Rows a call does not reach are not read, so a
+ * host may fill the table as it goes. Any slicing gives the same bits, and a table equal to the
+ * rows `tapsim_dmd_tap_floor` gives reproduces the built-in tap's bed bit for bit. ẏ_f enters the
+ * floor's dashpot and the measures; the position alone sets the overlaps, so a jump of the floor
+ * acts at once. `progress` (may be NULL) receives the progress.
+ *
+ * Before any step the call checks the rows it will read, those of steps done + 1 ..=
+ * min(done + budget, the path's steps): too few rows is `TAPSIM_ERR_WRONG_LENGTH`, a NaN or
+ * infinite value among them `TAPSIM_ERR_NOT_FINITE`, and the simulation is left unchanged.
+ *
+ * # Errors
+ * `TAPSIM_ERR_INVALID_ARGUMENT` (budget 0, `rows` too large to address, or the operation in
+ * progress is not a path), `TAPSIM_ERR_IDLE` (nothing in progress), `TAPSIM_ERR_WRONG_LENGTH`,
+ * `TAPSIM_ERR_NOT_FINITE`, `TAPSIM_ERR_CAPACITY` (a step would overflow a particle's contact
+ * slots: as in `tapsim_dmd_advance`, the steps before it stay taken, the path still open);
+ * `TAPSIM_ERR_NULL` (`table`, even with 0 rows), `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`;
+ * handle errors as `tapsim_dmd_begin_pour`.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`; `table` is NULL or readable for 2 · `rows` doubles, not
+ * written during the call; `progress` is NULL or writable.
+ */
+tapsim_status tapsim_dmd_advance_path_table(struct tapsim_dmd *sim,
+                                            uint64_t budget,
+                                            const double *table,
+                                            size_t rows,
+                                            struct tapsim_dmd_progress *progress);
+
+/**
+ * Runs the host path in progress for at most `budget` steps, asking `callback(user, k, &y,
+ * &ydot)` for the floor at the end of each step k (k = 1 ..= the path's steps, in order) before
+ * taking it: y_f in m, ẏ_f in m/s (as in `tapsim_dmd_advance_path_table`). Both outputs start as
+ * NaN, so one the callback leaves unwritten is refused. Any slicing gives the same bits.
+ * `progress` (may be NULL) receives the progress.
+ *
+ * A callback that returns non-zero refuses step k: the call returns `TAPSIM_ERR_CALLBACK` at once
+ * and the simulation is exactly as after step k − 1. A NaN or infinite output is refused the same
+ * way with `TAPSIM_ERR_NOT_FINITE`. The steps this call took before stay taken (as a
+ * `TAPSIM_ERR_CAPACITY` from `tapsim_dmd_advance` leaves them) and, as for every error,
+ * `progress` is not written: the path stands at step k − 1 (`tapsim_dmd_measure` says so too),
+ * and the next call asks for step k again.
+ *
+ * # Errors
+ * `TAPSIM_ERR_INVALID_ARGUMENT` (budget 0, or the operation in progress is not a path),
+ * `TAPSIM_ERR_IDLE`, `TAPSIM_ERR_CALLBACK`, `TAPSIM_ERR_NOT_FINITE`, `TAPSIM_ERR_CAPACITY` (as
+ * in `tapsim_dmd_advance_path_table`); `TAPSIM_ERR_NULL` (`callback`), `TAPSIM_ERR_MISALIGNED`,
+ * `TAPSIM_ERR_ALIASED`; handle errors as `tapsim_dmd_begin_pour`.
+ *
+ * # Safety
+ * `sim` and `progress` as in `tapsim_dmd_advance_path_table`. `callback` is NULL or a function
+ * that writes at most the two doubles it is given and returns normally (no `longjmp`, no C++
+ * exception through tapsim); it must not call tapsim on `sim` (other simulations are fine).
+ */
+tapsim_status tapsim_dmd_advance_path_callback(struct tapsim_dmd *sim,
+                                               uint64_t budget,
+                                               tapsim_dmd_floor_callback callback,
+                                               void *user,
+                                               struct tapsim_dmd_progress *progress);
+
+/**
  * Runs the pour, tap or run in progress for at most `budget` time steps and writes the progress
  * to `*progress` (may be NULL). Call it from a host's main loop until `progress.done` is 1: any
  * slicing gives bit-identical results to the blocking `tapsim_dmd_pour` / `tapsim_dmd_tap`.
  *
  * # Errors
- * `TAPSIM_ERR_INVALID_ARGUMENT` (budget 0), `TAPSIM_ERR_IDLE` (nothing in progress),
- * `TAPSIM_ERR_CAPACITY` (a step would overflow a particle's contact slots: the simulation stays
- * just before that step, the operation still open); handle errors as `tapsim_dmd_begin_pour`.
+ * `TAPSIM_ERR_INVALID_ARGUMENT` (budget 0, or a host path in progress: advance it with
+ * `tapsim_dmd_advance_path_table` or `tapsim_dmd_advance_path_callback`), `TAPSIM_ERR_IDLE`
+ * (nothing in progress), `TAPSIM_ERR_CAPACITY` (a step would overflow a particle's contact slots:
+ * the simulation stays just before that step, the steps before it taken, the operation still
+ * open); handle errors as `tapsim_dmd_begin_pour`.
  *
  * # Safety
  * As `tapsim_dmd_begin_pour`.
@@ -1601,7 +1765,9 @@ tapsim_status tapsim_dmd_snapshot_write(struct tapsim_dmd *sim,
  * Replaces the whole state of `sim` with the snapshot in `bytes` (exactly the `len` bytes
  * `tapsim_dmd_snapshot_write` wrote) of a compatible configuration (every field equal except
  * `seed` and `stream`, which come from the snapshot). An operation in progress in the snapshot
- * continues on the next `tapsim_dmd_advance`; one in progress in `sim` is replaced. Everything is
+ * continues on the next `tapsim_dmd_advance` (a host path on the next
+ * `tapsim_dmd_advance_path_table` or `_callback`, which asks for the floor from the path's next
+ * step on); one in progress in `sim` is replaced. Everything is
  * checked before anything changes: a refused snapshot leaves `sim` exactly as it was.
  *
  * # Errors

@@ -7,7 +7,8 @@
 
 use core::ffi::c_void;
 
-use tapsim_kernel::dmd::{Dmd, DmdConfig};
+use tapsim_kernel::dmd::{Dmd, DmdConfig, FloorDrive, FloorTable, HalfSine};
+use tapsim_kernel::snapshot::HEADER_LEN;
 
 use crate::ptr::{self, Layout, Region};
 use crate::status::*;
@@ -39,6 +40,10 @@ pub(crate) struct Handle {
     pub(crate) region: Region,
     /// Bytes from the buffer's start to the handle (alignment padding).
     offset: usize,
+    /// Steps of the host path in progress (set by `tapsim_dmd_begin_path` and by a snapshot read
+    /// mid-path; meaningless otherwise): the kernel does not say, and a table call checks its
+    /// rows against it before it takes any step.
+    path_steps: u64,
     dmd: Dmd<'static>,
 }
 
@@ -162,6 +167,7 @@ pub unsafe extern "C" fn tapsim_dmd_init(
             owned: false,
             region: carved.region,
             offset: carved.offset,
+            path_steps: 0,
             dmd,
         };
         out.write(ptr::install(carved.handle, handle));
@@ -218,6 +224,7 @@ pub unsafe extern "C" fn tapsim_dmd_create(
             owned: true,
             region: carved.region,
             offset: carved.offset,
+            path_steps: 0,
             dmd,
         };
         out.write(ptr::install(carved.handle, handle));
@@ -331,14 +338,314 @@ pub unsafe extern "C" fn tapsim_dmd_begin_run(
     })
 }
 
+/// Starts a half-sine tap of amplitude `amplitude` (a, in m, 0 ..= 1000), duration `duration`
+/// (τ, in s, > 0 and ≤ 10⁶) and rest `rest` (t_r, in s, 0 ..= 10⁶), in place of the configured
+/// one: for steps k = 1 ..= round((τ + t_r)/Δt) the floor is at `a sin(π kΔt/τ)` while kΔt ≤ τ
+/// and at rest at 0 after (the last step always at 0). It counts as a tap (`taps` in the measures)
+/// exactly like `tapsim_dmd_begin_tap`, which it equals bit for bit when given the configured
+/// `tap_amplitude`, `tap_duration` and `tap_rest`. Run it with `tapsim_dmd_advance`; `progress`
+/// (may be NULL) receives the progress.
+///
+/// # Errors
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (a NaN or infinite value, a < 0, τ ≤ 0, t_r < 0, a value above
+/// its limit, a tap shorter than one step or longer than 2⁵³ steps, or the floor not at rest at
+/// 0), `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY`; handle errors as `tapsim_dmd_begin_pour`.
+///
+/// # Safety
+/// As `tapsim_dmd_begin_pour`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_begin_tap_with(
+    sim: *mut tapsim_dmd,
+    amplitude: f64,
+    duration: f64,
+    rest: f64,
+    progress: *mut tapsim_dmd_progress,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let tap = HalfSine {
+            amplitude,
+            duration,
+            rest,
+        };
+        let p = kernel(handle.dmd.begin_tap_with(tap))?;
+        ptr::write_optional(out, p.into());
+        Ok(())
+    })
+}
+
+/// Starts a half-sine tap of peak acceleration Γ g (`gamma` = Γ ≥ 0, g the configured gravity),
+/// duration `duration` (τ, in s) and rest `rest` (t_r, in s): `tapsim_dmd_begin_tap_with` with
+/// amplitude a = Γ g (τ/π)², in m (Γ = 2.03 with the paper's τ = 1/15 s gives its a = 8.97 mm).
+///
+/// # Errors
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (Γ NaN, infinite or negative, gravity 0 — Γ is in units of g —
+/// or the tap `tapsim_dmd_begin_tap_with` refuses), `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY`; handle
+/// errors as `tapsim_dmd_begin_pour`.
+///
+/// # Safety
+/// As `tapsim_dmd_begin_pour`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_begin_tap_gamma(
+    sim: *mut tapsim_dmd,
+    gamma: f64,
+    duration: f64,
+    rest: f64,
+    progress: *mut tapsim_dmd_progress,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let gravity = handle.dmd.config().gravity;
+        if !(gamma.is_finite() && gamma >= 0.0 && gravity > 0.0) {
+            return Err(TAPSIM_ERR_INVALID_ARGUMENT);
+        }
+        let tap = HalfSine::from_gamma(gamma, duration, rest, gravity);
+        let p = kernel(handle.dmd.begin_tap_with(tap))?;
+        ptr::write_optional(out, p.into());
+        Ok(())
+    })
+}
+
+/// Writes to `*y` (m) and `*ydot` (m/s) the floor a half-sine tap of `amplitude`, `duration` and
+/// `rest` (as in `tapsim_dmd_begin_tap_with`) sets at the end of its step `step` (1 ..= its
+/// round((τ + t_r)/Δt) steps), computed by tapsim itself: the same bits the built-in tap uses.
+/// For a host that builds a floor path from the built-in tap (a table, or a callback that
+/// changes part of it): the host's own `sin` and `cos` may differ from tapsim's in the last bit at
+/// some step times, and the bed then follows another trajectory. Changes nothing.
+///
+/// # Errors
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (a tap `tapsim_dmd_begin_tap_with` refuses, or `step` outside
+/// 1 ..= the tap's steps); `TAPSIM_ERR_NULL`, `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`;
+/// handle errors as `tapsim_dmd_begin_pour`.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `y` and `ydot` are NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_tap_floor(
+    sim: *mut tapsim_dmd,
+    amplitude: f64,
+    duration: f64,
+    rest: f64,
+    step: u64,
+    y: *mut f64,
+    ydot: *mut f64,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let y = unsafe { ptr::output(y, &handle.region) }?;
+        // SAFETY: the function's contract.
+        let ydot = unsafe { ptr::output(ydot, &handle.region) }?;
+        let d = &handle.dmd;
+        let tap = HalfSine {
+            amplitude,
+            duration,
+            rest,
+        };
+        // The kernel's own check of a tap (the one `begin_tap_with` makes): the simulation's
+        // configuration with this tap in it.
+        let config = DmdConfig { tap, ..*d.config() };
+        Dmd::storage_size(&config).map_err(|_| TAPSIM_ERR_INVALID_ARGUMENT)?;
+        let steps = d.tap_steps(&tap);
+        if !(1..=steps).contains(&step) {
+            return Err(TAPSIM_ERR_INVALID_ARGUMENT);
+        }
+        // As `Dmd::advance` drives a tap: the half sine at step times, the last step at rest.
+        let (height, velocity) = if step == steps {
+            (0.0, 0.0)
+        } else {
+            tap.floor(step as f64 * d.time_step())
+        };
+        y.write(height);
+        ydot.write(velocity);
+        Ok(())
+    })
+}
+
+/// Starts a host-given floor path of `steps` steps (≥ 1): the host moves the floor, one position
+/// and velocity per step, through `tapsim_dmd_advance_path_table` or
+/// `tapsim_dmd_advance_path_callback` (`tapsim_dmd_advance` refuses a path). The floor starts
+/// where it is; it is not a tap (the tap count is unchanged). `progress` (may be NULL) receives
+/// the progress.
+///
+/// # Errors
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (0 steps), `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY`; handle errors
+/// as `tapsim_dmd_begin_pour`.
+///
+/// # Safety
+/// As `tapsim_dmd_begin_pour`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_begin_path(
+    sim: *mut tapsim_dmd,
+    steps: u64,
+    progress: *mut tapsim_dmd_progress,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let p = kernel(handle.dmd.begin_path(steps))?;
+        handle.path_steps = steps;
+        ptr::write_optional(out, p.into());
+        Ok(())
+    })
+}
+
+/// Runs the host path in progress for at most `budget` steps, the floor read from `table`: `rows`
+/// rows of two doubles, y_f (m) then ẏ_f (m/s), row k − 1 the floor at the end of step k of the
+/// path (k = 1 ..= the path's steps). The table is the whole path from its first step, indexed by
+/// the path's own step counter (not a window starting where the last call stopped): pass the same
+/// table to every call until `progress.done` is 1. Rows a call does not reach are not read, so a
+/// host may fill the table as it goes. Any slicing gives the same bits, and a table equal to the
+/// rows `tapsim_dmd_tap_floor` gives reproduces the built-in tap's bed bit for bit. ẏ_f enters the
+/// floor's dashpot and the measures; the position alone sets the overlaps, so a jump of the floor
+/// acts at once. `progress` (may be NULL) receives the progress.
+///
+/// Before any step the call checks the rows it will read, those of steps done + 1 ..=
+/// min(done + budget, the path's steps): too few rows is `TAPSIM_ERR_WRONG_LENGTH`, a NaN or
+/// infinite value among them `TAPSIM_ERR_NOT_FINITE`, and the simulation is left unchanged.
+///
+/// # Errors
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (budget 0, `rows` too large to address, or the operation in
+/// progress is not a path), `TAPSIM_ERR_IDLE` (nothing in progress), `TAPSIM_ERR_WRONG_LENGTH`,
+/// `TAPSIM_ERR_NOT_FINITE`, `TAPSIM_ERR_CAPACITY` (a step would overflow a particle's contact
+/// slots: as in `tapsim_dmd_advance`, the steps before it stay taken, the path still open);
+/// `TAPSIM_ERR_NULL` (`table`, even with 0 rows), `TAPSIM_ERR_MISALIGNED`, `TAPSIM_ERR_ALIASED`;
+/// handle errors as `tapsim_dmd_begin_pour`.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`; `table` is NULL or readable for 2 · `rows` doubles, not
+/// written during the call; `progress` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_advance_path_table(
+    sim: *mut tapsim_dmd,
+    budget: u64,
+    table: *const f64,
+    rows: usize,
+    progress: *mut tapsim_dmd_progress,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        if budget == 0 {
+            return Err(TAPSIM_ERR_INVALID_ARGUMENT);
+        }
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let doubles = rows.checked_mul(2).ok_or(TAPSIM_ERR_INVALID_ARGUMENT)?;
+        // SAFETY: the function's contract.
+        let table = unsafe { ptr::input_slice(table, doubles, &handle.region) }?;
+        let table = table.as_chunks::<2>().0;
+        // A zero budget takes no step: it only says whether a path runs and how far it is.
+        let done = kernel(handle.dmd.advance_path(0, &mut FloorTable(&[])))?.steps;
+        let last = done.saturating_add(budget).min(handle.path_steps);
+        let (from, to) = (usize::try_from(done), usize::try_from(last));
+        let read = match (from, to) {
+            (Ok(from), Ok(to)) => table.get(from..to),
+            _ => None,
+        }
+        .ok_or(TAPSIM_ERR_WRONG_LENGTH)?;
+        if read.as_flattened().iter().any(|x| !x.is_finite()) {
+            return Err(TAPSIM_ERR_NOT_FINITE);
+        }
+        let p = kernel(handle.dmd.advance_path(budget, &mut FloorTable(table)))?;
+        ptr::write_optional(out, p.into());
+        Ok(())
+    })
+}
+
+/// The floor of step `step` of a host path, for `tapsim_dmd_advance_path_callback`: write the
+/// floor position at the end of the step to `*y` (m) and its velocity to `*ydot` (m/s), then
+/// return 0; return any other value to refuse the step. `user` is the pointer the host passed,
+/// untouched.
+pub type tapsim_dmd_floor_callback =
+    Option<unsafe extern "C" fn(user: *mut c_void, step: u64, y: *mut f64, ydot: *mut f64) -> i32>;
+
+/// Runs the host path in progress for at most `budget` steps, asking `callback(user, k, &y,
+/// &ydot)` for the floor at the end of each step k (k = 1 ..= the path's steps, in order) before
+/// taking it: y_f in m, ẏ_f in m/s (as in `tapsim_dmd_advance_path_table`). Both outputs start as
+/// NaN, so one the callback leaves unwritten is refused. Any slicing gives the same bits.
+/// `progress` (may be NULL) receives the progress.
+///
+/// A callback that returns non-zero refuses step k: the call returns `TAPSIM_ERR_CALLBACK` at once
+/// and the simulation is exactly as after step k − 1. A NaN or infinite output is refused the same
+/// way with `TAPSIM_ERR_NOT_FINITE`. The steps this call took before stay taken (as a
+/// `TAPSIM_ERR_CAPACITY` from `tapsim_dmd_advance` leaves them) and, as for every error,
+/// `progress` is not written: the path stands at step k − 1 (`tapsim_dmd_measure` says so too),
+/// and the next call asks for step k again.
+///
+/// # Errors
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (budget 0, or the operation in progress is not a path),
+/// `TAPSIM_ERR_IDLE`, `TAPSIM_ERR_CALLBACK`, `TAPSIM_ERR_NOT_FINITE`, `TAPSIM_ERR_CAPACITY` (as
+/// in `tapsim_dmd_advance_path_table`); `TAPSIM_ERR_NULL` (`callback`), `TAPSIM_ERR_MISALIGNED`,
+/// `TAPSIM_ERR_ALIASED`; handle errors as `tapsim_dmd_begin_pour`.
+///
+/// # Safety
+/// `sim` and `progress` as in `tapsim_dmd_advance_path_table`. `callback` is NULL or a function
+/// that writes at most the two doubles it is given and returns normally (no `longjmp`, no C++
+/// exception through tapsim); it must not call tapsim on `sim` (other simulations are fine).
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_advance_path_callback(
+    sim: *mut tapsim_dmd,
+    budget: u64,
+    callback: tapsim_dmd_floor_callback,
+    user: *mut c_void,
+    progress: *mut tapsim_dmd_progress,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |handle| {
+        if budget == 0 {
+            return Err(TAPSIM_ERR_INVALID_ARGUMENT);
+        }
+        // SAFETY: the function's contract.
+        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
+        let callback = callback.ok_or(TAPSIM_ERR_NULL)?;
+        let mut drive = Callback {
+            callback,
+            user,
+            refused: false,
+        };
+        let p = handle.dmd.advance_path(budget, &mut drive).map_err(|e| {
+            if drive.refused {
+                TAPSIM_ERR_CALLBACK
+            } else {
+                from_error(e)
+            }
+        })?;
+        ptr::write_optional(out, p.into());
+        Ok(())
+    })
+}
+
+/// A host callback as the kernel's floor drive.
+struct Callback {
+    callback: unsafe extern "C" fn(*mut c_void, u64, *mut f64, *mut f64) -> i32,
+    user: *mut c_void,
+    /// Set when the callback refused a step (the kernel only sees an error).
+    refused: bool,
+}
+
+impl FloorDrive for Callback {
+    fn floor(&mut self, step: u64) -> Result<(f64, f64), tapsim_kernel::Error> {
+        let (mut y, mut ydot) = (f64::NAN, f64::NAN);
+        // SAFETY: `tapsim_dmd_advance_path_callback`'s contract: the callback writes at most the
+        // two doubles, which live on this stack frame, and returns normally.
+        let status = unsafe { (self.callback)(self.user, step, &mut y, &mut ydot) };
+        if status != 0 {
+            self.refused = true;
+            return Err(tapsim_kernel::Error::InvalidArgument);
+        }
+        Ok((y, ydot))
+    }
+}
+
 /// Runs the pour, tap or run in progress for at most `budget` time steps and writes the progress
 /// to `*progress` (may be NULL). Call it from a host's main loop until `progress.done` is 1: any
 /// slicing gives bit-identical results to the blocking `tapsim_dmd_pour` / `tapsim_dmd_tap`.
 ///
 /// # Errors
-/// `TAPSIM_ERR_INVALID_ARGUMENT` (budget 0), `TAPSIM_ERR_IDLE` (nothing in progress),
-/// `TAPSIM_ERR_CAPACITY` (a step would overflow a particle's contact slots: the simulation stays
-/// just before that step, the operation still open); handle errors as `tapsim_dmd_begin_pour`.
+/// `TAPSIM_ERR_INVALID_ARGUMENT` (budget 0, or a host path in progress: advance it with
+/// `tapsim_dmd_advance_path_table` or `tapsim_dmd_advance_path_callback`), `TAPSIM_ERR_IDLE`
+/// (nothing in progress), `TAPSIM_ERR_CAPACITY` (a step would overflow a particle's contact slots:
+/// the simulation stays just before that step, the steps before it taken, the operation still
+/// open); handle errors as `tapsim_dmd_begin_pour`.
 ///
 /// # Safety
 /// As `tapsim_dmd_begin_pour`.
@@ -755,7 +1062,9 @@ pub unsafe extern "C" fn tapsim_dmd_snapshot_write(
 /// Replaces the whole state of `sim` with the snapshot in `bytes` (exactly the `len` bytes
 /// `tapsim_dmd_snapshot_write` wrote) of a compatible configuration (every field equal except
 /// `seed` and `stream`, which come from the snapshot). An operation in progress in the snapshot
-/// continues on the next `tapsim_dmd_advance`; one in progress in `sim` is replaced. Everything is
+/// continues on the next `tapsim_dmd_advance` (a host path on the next
+/// `tapsim_dmd_advance_path_table` or `_callback`, which asks for the floor from the path's next
+/// step on); one in progress in `sim` is replaced. Everything is
 /// checked before anything changes: a refused snapshot leaves `sim` exactly as it was.
 ///
 /// # Errors
@@ -774,6 +1083,23 @@ pub unsafe extern "C" fn tapsim_dmd_snapshot_read(
     ffi_boundary!(dmd = sim, |handle| {
         // SAFETY: the function's contract.
         let bytes = unsafe { ptr::input_slice(bytes, len, &handle.region) }?;
-        kernel(handle.dmd.read_snapshot(bytes))
+        kernel(handle.dmd.read_snapshot(bytes))?;
+        handle.path_steps = snapshot_path_steps(bytes);
+        Ok(())
     })
+}
+
+/// The steps of the host path an accepted snapshot was taken in (0 outside a path), for the table
+/// check of `tapsim_dmd_advance_path_table`: the phase (3 = path) and its step count at payload
+/// offsets 88 and 92 of the layout `Dmd::write_snapshot` documents.
+fn snapshot_path_steps(bytes: &[u8]) -> u64 {
+    const PHASE: usize = HEADER_LEN + 88;
+    const COUNT: usize = HEADER_LEN + 92;
+    const PATH: u32 = 3;
+    let phase = bytes.get(PHASE..PHASE + 4).and_then(|b| b.try_into().ok());
+    let count = bytes.get(COUNT..COUNT + 8).and_then(|b| b.try_into().ok());
+    match (phase.map(u32::from_le_bytes), count.map(u64::from_le_bytes)) {
+        (Some(PATH), Some(steps)) => steps,
+        _ => 0,
+    }
 }

@@ -38,6 +38,9 @@ pub const TAPSIM_ERR_NOT_OWNED: tapsim_status = 8;
 pub const TAPSIM_ERR_OUT_OF_MEMORY: tapsim_status = 9;
 /// A caller buffer overlaps the simulation's own storage.
 pub const TAPSIM_ERR_ALIASED: tapsim_status = 10;
+/// A host callback returned non-zero (`tapsim_dmd_advance_path_callback`): the step it was asked
+/// for was not taken.
+pub const TAPSIM_ERR_CALLBACK: tapsim_status = 11;
 
 /// A configuration field is out of range (NaN, infinite, zero, negative or too large).
 pub const TAPSIM_ERR_INVALID_CONFIG: tapsim_status = 100;
@@ -152,6 +155,11 @@ pub(crate) const STATUSES: &[(tapsim_status, &str, &CStr)] = &[
         TAPSIM_ERR_ALIASED,
         "TAPSIM_ERR_ALIASED",
         c"buffer overlaps the simulation's storage",
+    ),
+    (
+        TAPSIM_ERR_CALLBACK,
+        "TAPSIM_ERR_CALLBACK",
+        c"the host's callback returned an error",
     ),
     (
         TAPSIM_ERR_INVALID_CONFIG,
