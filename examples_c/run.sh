@@ -3,8 +3,9 @@
 #
 #   bash examples_c/run.sh [--valgrind] NAME [ARGS...]
 #
-# NAME is pour_and_tap, static_storage, stepping, bad_input, replay, dmd_tap or dmd_bad_input. With --valgrind the example runs
-# under valgrind and fails on any memory error or leak. The flags are the ones the tests use
+# NAME is pour_and_tap, static_storage, stepping, bad_input, replay, dmd_tap, dmd_path or
+# dmd_bad_input. With --valgrind the example runs under valgrind and fails on any memory error or
+# leak. The flags are the ones the tests use
 # (tests/capi_examples.rs).
 set -euo pipefail
 

@@ -505,3 +505,84 @@ fn dmd_bad_input_is_refused_and_changes_nothing() {
     let checks: u32 = field(line[0], "checks").parse().unwrap();
     assert!(checks > 150, "only {checks} checks ran");
 }
+
+/// examples_c/dmd_path.c: one half-sine tap driven by the host through a table and through a
+/// callback reproduces the built-in tap's bed (snapshots equal but for the tap count and the
+/// operation, which a path does not share with a tap), and the hashes the C run prints are the
+/// Rust API's for the same runs. No hash is pinned: the runs are compared with each other.
+#[test]
+fn dmd_path_table_and_callback_equal_the_builtin_tap() {
+    use tapsim_kernel::dmd::{Dmd, DmdConfig, FloorTable, HalfSine};
+    let exe = compile("dmd_path", false, &[]);
+    let out = run(&exe, &["120", "4", "0.05"]);
+    println!("{out}");
+    let with = only_line(&out, "tap_with");
+    assert_eq!(field(with, "same_hash"), "1", "{with}");
+    let table = only_line(&out, "table_tapsim");
+    assert_eq!(field(table, "differing_elsewhere"), "0", "{table}");
+    // The tap count (one byte: 1 against 0), the operation code (one byte) and the checksum.
+    let differing: u32 = field(table, "differing_bytes").parse().unwrap();
+    assert!((2..=10).contains(&differing), "{table}");
+    let callback = only_line(&out, "callback_tapsim");
+    assert_eq!(field(callback, "same_hash_as_table"), "1", "{callback}");
+    let table_c = only_line(&out, "table_c");
+    if field(table_c, "rows_differing") == "0" {
+        assert_eq!(field(table_c, "same_hash_as_tapsim"), "1", "{table_c}");
+    }
+    let callback_c = only_line(&out, "callback_c");
+    assert_eq!(field(callback_c, "same_hash_as_table"), "1", "{callback_c}");
+    assert_eq!(only_line(&out, "dmd_path"), "dmd_path match 1");
+
+    // The same runs through the Rust API: the built-in tap, and a path over a table of the floor
+    // the kernel's tap sets (the half sine at step times, the last step at rest).
+    let config = DmdConfig {
+        particles: 120,
+        box_x: 4.0,
+        box_z: 4.0,
+        tap: HalfSine {
+            rest: 0.05,
+            ..HalfSine::PAPER
+        },
+        ..DmdConfig::default()
+    };
+    let new_sim = || {
+        let size = Dmd::storage_size(&config).unwrap();
+        let floats = Box::leak(vec![0.0f64; size.floats].into_boxed_slice());
+        let words = Box::leak(vec![0u32; size.words].into_boxed_slice());
+        let mut sim = Dmd::new(&config, tapsim_kernel::Storage { floats, words }).unwrap();
+        sim.pour().unwrap();
+        sim
+    };
+    let mut tapped = new_sim();
+    let p = tapped.tap().unwrap();
+    let builtin = only_line(&out, "builtin");
+    assert_eq!(field(builtin, "steps"), p.steps.to_string(), "{builtin}");
+    assert_eq!(
+        hex(field(builtin, "hash")),
+        tapped.state_hash(),
+        "{builtin}"
+    );
+    let mut path = new_sim();
+    let dt = path.time_step();
+    let rows: Vec<[f64; 2]> = (1..=p.steps)
+        .map(|k| {
+            let (y, v) = if k == p.steps {
+                (0.0, 0.0)
+            } else {
+                config.tap.floor(k as f64 * dt)
+            };
+            [y, v]
+        })
+        .collect();
+    path.begin_path(p.steps).unwrap();
+    let q = path.advance_path(u64::MAX, &mut FloorTable(&rows)).unwrap();
+    assert!(q.done() && q.steps == p.steps, "{q:?}");
+    assert_eq!(hex(field(table, "hash")), path.state_hash(), "{table}");
+    assert_eq!(tapped.positions(), path.positions());
+    assert_eq!(tapped.velocities(), path.velocities());
+    assert_ne!(
+        tapped.state_hash(),
+        path.state_hash(),
+        "a path is not a tap"
+    );
+}
