@@ -1,8 +1,11 @@
 /* Every tapsim_dmd_* function with bad input: NULL, a stale or foreign config, out-of-range
  * fields, too-small, misaligned or aliased buffers, a foreign (MC) handle, unknown enum values,
  * an empty, idle or busy simulation, bad imported states, and truncated, corrupted, wrong-version,
- * foreign-engine and incompatible snapshots. Each must give its status and leave the simulation's
- * state hash exactly as it was.
+ * foreign-engine and incompatible snapshots, explicit taps with bad parameters, and host floor
+ * paths with bad tables (NULL, too short, NaN or infinite rows) or callbacks (NULL, refusing,
+ * non-finite or unwritten outputs), or called when no path runs. Each must give its status and
+ * leave the simulation's state hash exactly as it was (a callback refusing mid-call: exactly as
+ * after the steps before).
  *
  * Output: one line per failed check on stderr, then
  *   dmd_bad_input checks C failures F
@@ -115,7 +118,17 @@ static void creation(void)
     {
         /* Outputs inside the simulation's own buffer are refused. */
         uint64_t *h = buffer + need / 16;
+        double y = 0.0;
         EXPECT(tapsim_dmd_state_hash(inside, h), TAPSIM_ERR_ALIASED);
+        EXPECT(tapsim_dmd_tap_floor(inside, 1e-3, 0.05, 0.1, 1, (double *)(void *)h, &y),
+               TAPSIM_ERR_ALIASED);
+        EXPECT(tapsim_dmd_tap_floor(inside, 1e-3, 0.05, 0.1, 1, &y, (double *)(void *)h),
+               TAPSIM_ERR_ALIASED);
+        EXPECT(tapsim_dmd_advance_path_table(inside, 1, (const double *)(const void *)h, 1, NULL),
+               TAPSIM_ERR_ALIASED);
+        EXPECT(tapsim_dmd_begin_path(inside, 1, (tapsim_dmd_progress *)(void *)h),
+               TAPSIM_ERR_ALIASED);
+        CHECK(y == 0.0);
     }
     free(buffer);
     EXPECT(tapsim_dmd_create(&c, NULL), TAPSIM_ERR_NULL);
@@ -159,6 +172,8 @@ static void null_and_foreign_handles(void)
     foreign = (tapsim_dmd *)(void *)mc;
     EXPECT(tapsim_dmd_state_hash(foreign, &h), TAPSIM_ERR_BAD_HANDLE);
     EXPECT(tapsim_dmd_pour(foreign, &p), TAPSIM_ERR_BAD_HANDLE);
+    EXPECT(tapsim_dmd_begin_path(foreign, 4, &p), TAPSIM_ERR_BAD_HANDLE);
+    EXPECT(tapsim_dmd_begin_tap_with(foreign, 1e-3, 0.05, 0.1, &p), TAPSIM_ERR_BAD_HANDLE);
     EXPECT(tapsim_dmd_destroy(foreign), TAPSIM_ERR_BAD_HANDLE);
     TRY(tapsim_mc_destroy(mc));
 }
@@ -317,6 +332,318 @@ static void snapshots(tapsim_dmd *sim)
     free(copy);
 }
 
+/* What a path callback does, for the refusal checks. */
+enum floor_mode { FLOOR_REST, FLOOR_NAN_Y, FLOOR_INF_YDOT, FLOOR_UNWRITTEN, FLOOR_REFUSE };
+
+typedef struct {
+    enum floor_mode mode;
+    uint64_t refuse_at; /* FLOOR_REFUSE: the path step refused (earlier steps at rest) */
+    uint64_t calls;
+} floor_user;
+
+static int32_t floor_callback(void *user, uint64_t step, double *y, double *ydot)
+{
+    floor_user *u = (floor_user *)user;
+    u->calls++;
+    switch (u->mode) {
+    case FLOOR_NAN_Y: *y = NAN, *ydot = 0.0; return 0;
+    case FLOOR_INF_YDOT: *y = 0.0, *ydot = INFINITY; return 0;
+    case FLOOR_UNWRITTEN: return 0;
+    case FLOOR_REFUSE:
+        if (step >= u->refuse_at) {
+            return -3;
+        }
+        *y = 0.0, *ydot = 0.0;
+        return 0;
+    default: *y = 0.0, *ydot = 0.0; return 0;
+    }
+}
+
+static uint64_t steps_of(tapsim_dmd *sim)
+{
+    tapsim_dmd_measures m;
+    TRY(tapsim_dmd_measure(sim, &m));
+    return m.steps;
+}
+
+/* The new calls with a NULL or foreign handle, and on an empty simulation. */
+static void path_handles(void)
+{
+    tapsim_dmd_config c = small_config();
+    tapsim_dmd *sim = NULL;
+    tapsim_dmd_progress p;
+    floor_user user = {FLOOR_REST, 0, 0};
+    double table[8] = {0.0}, y = 7.0, ydot = 7.0;
+    uint64_t before;
+
+    EXPECT(tapsim_dmd_begin_tap_with(NULL, 1e-3, 0.05, 0.1, &p), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_dmd_begin_tap_gamma(NULL, 1.0, 0.05, 0.1, &p), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_dmd_tap_floor(NULL, 1e-3, 0.05, 0.1, 1, &y, &ydot), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_dmd_begin_path(NULL, 4, &p), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_dmd_advance_path_table(NULL, 4, table, 4, &p), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_dmd_advance_path_callback(NULL, 4, floor_callback, &user, &p), TAPSIM_ERR_NULL);
+    CHECK(user.calls == 0 && y == 7.0 && ydot == 7.0);
+
+    TRY(tapsim_dmd_create(&c, &sim));
+    before = hash_of(sim);
+    EXPECT(tapsim_dmd_begin_path(sim, 4, &p), TAPSIM_ERR_EMPTY);
+    EXPECT(tapsim_dmd_begin_tap_with(sim, 1e-3, 0.05, 0.1, &p), TAPSIM_ERR_EMPTY);
+    EXPECT(tapsim_dmd_begin_tap_gamma(sim, 1.0, 0.05, 0.1, &p), TAPSIM_ERR_EMPTY);
+    EXPECT(tapsim_dmd_advance_path_table(sim, 4, table, 4, &p), TAPSIM_ERR_IDLE);
+    EXPECT(tapsim_dmd_advance_path_callback(sim, 4, floor_callback, &user, &p), TAPSIM_ERR_IDLE);
+    /* The built-in tap's floor needs no bed, only the time step. */
+    EXPECT(tapsim_dmd_tap_floor(sim, 1e-3, 0.05, 0.1, 1, &y, &ydot), TAPSIM_OK);
+    CHECK(y > 0.0 && ydot > 0.0);
+    CHECK(user.calls == 0);
+    UNCHANGED(sim, before);
+    TRY(tapsim_dmd_destroy(sim));
+    CHECK(strcmp(tapsim_status_str(TAPSIM_ERR_CALLBACK), tapsim_status_str(999)) != 0);
+}
+
+/* Explicit taps: every bad parameter refused, nothing changed; good ones equal the configured. */
+static void taps_with(tapsim_dmd *sim)
+{
+    tapsim_dmd_config c = small_config();
+    tapsim_dmd_progress p;
+    struct {
+        double a, tau, rest;
+    } bad[] = {{NAN, 0.05, 0.1},  {-1e-3, 0.05, 0.1},    {INFINITY, 0.05, 0.1},
+               {2e3, 0.05, 0.1},  {1e-3, 0.0, 0.1},      {1e-3, -0.05, 0.1},
+               {1e-3, NAN, 0.1},  {1e-3, INFINITY, 0.1}, {1e-3, 2e6, 0.1},
+               {1e-3, 0.05, -0.1}, {1e-3, 0.05, NAN},    {1e-3, 0.05, INFINITY},
+               {1e-3, 0.05, 2e6}, {1e-3, 1e-9, 0.0}};
+    double gammas[] = {NAN, -1.0, INFINITY, -INFINITY};
+    double y = 7.0, ydot = 7.0, dt = 0.0;
+    uint64_t before = hash_of(sim), steps;
+    size_t k;
+
+    p.used = 12345;
+    for (k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+        EXPECT(tapsim_dmd_begin_tap_with(sim, bad[k].a, bad[k].tau, bad[k].rest, &p),
+               TAPSIM_ERR_INVALID_ARGUMENT);
+        EXPECT(tapsim_dmd_tap_floor(sim, bad[k].a, bad[k].tau, bad[k].rest, 1, &y, &ydot),
+               TAPSIM_ERR_INVALID_ARGUMENT);
+        /* Γ carries the amplitude: the same duration and rest checks. */
+        if (isfinite(bad[k].a) && bad[k].a >= 0.0 && bad[k].a <= 1e3) {
+            EXPECT(tapsim_dmd_begin_tap_gamma(sim, 1.0, bad[k].tau, bad[k].rest, &p),
+                   TAPSIM_ERR_INVALID_ARGUMENT);
+        }
+    }
+    for (k = 0; k < sizeof gammas / sizeof gammas[0]; k++) {
+        EXPECT(tapsim_dmd_begin_tap_gamma(sim, gammas[k], 0.05, 0.1, &p),
+               TAPSIM_ERR_INVALID_ARGUMENT);
+    }
+    /* Γ so large that the amplitude passes its limit. */
+    EXPECT(tapsim_dmd_begin_tap_gamma(sim, 1e9, 1.0, 0.1, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+    CHECK(p.used == 12345 && y == 7.0 && ydot == 7.0);
+    UNCHANGED(sim, before);
+
+    /* The step of tap_floor: 1 ..= the tap's steps; the last one at rest. */
+    TRY(tapsim_dmd_time_step(sim, &dt));
+    steps = (uint64_t)floor((c.tap_duration + c.tap_rest) / dt + 0.5);
+    EXPECT(tapsim_dmd_tap_floor(sim, c.tap_amplitude, c.tap_duration, c.tap_rest, 0, &y, &ydot),
+           TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_dmd_tap_floor(sim, c.tap_amplitude, c.tap_duration, c.tap_rest, steps + 1, &y,
+                                &ydot),
+           TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_dmd_tap_floor(sim, c.tap_amplitude, c.tap_duration, c.tap_rest, 1, NULL, &ydot),
+           TAPSIM_ERR_NULL);
+    EXPECT(tapsim_dmd_tap_floor(sim, c.tap_amplitude, c.tap_duration, c.tap_rest, 1, &y, NULL),
+           TAPSIM_ERR_NULL);
+    CHECK(y == 7.0 && ydot == 7.0);
+    EXPECT(tapsim_dmd_tap_floor(sim, c.tap_amplitude, c.tap_duration, c.tap_rest, steps, &y,
+                                &ydot),
+           TAPSIM_OK);
+    CHECK(y == 0.0 && ydot == 0.0);
+    EXPECT(tapsim_dmd_tap_floor(sim, c.tap_amplitude, c.tap_duration, c.tap_rest, steps - 1, &y,
+                                &ydot),
+           TAPSIM_OK);
+    CHECK(y == 0.0 && ydot == 0.0); /* in the rest */
+    UNCHANGED(sim, before);
+
+    /* While a tap runs: no other tap, no path, and a path call is refused. */
+    {
+        tapsim_dmd *twin = NULL;
+        double table[4] = {0.0};
+        floor_user user = {FLOOR_REST, 0, 0};
+        unsigned char *snap;
+        size_t size = 0, written = 0;
+        TRY(tapsim_dmd_snapshot_size(sim, &size));
+        snap = malloc(size);
+        if (snap == NULL) {
+            exit(1);
+        }
+        TRY(tapsim_dmd_snapshot_write(sim, snap, size, &written));
+        TRY(tapsim_dmd_create(&c, &twin));
+        TRY(tapsim_dmd_snapshot_read(twin, snap, size));
+        TRY(tapsim_dmd_begin_tap_gamma(twin, 1.0, 0.05, 0.01, &p));
+        CHECK(p.operation == TAPSIM_OPERATION_TAP && p.steps == 0 && p.done == 0);
+        TRY(tapsim_dmd_advance(twin, 10, &p));
+        before = hash_of(twin);
+        EXPECT(tapsim_dmd_begin_tap_with(twin, 1e-3, 0.05, 0.1, &p), TAPSIM_ERR_BUSY);
+        EXPECT(tapsim_dmd_begin_tap_gamma(twin, 1.0, 0.05, 0.1, &p), TAPSIM_ERR_BUSY);
+        EXPECT(tapsim_dmd_begin_path(twin, 10, &p), TAPSIM_ERR_BUSY);
+        EXPECT(tapsim_dmd_advance_path_table(twin, 1, table, 2, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+        EXPECT(tapsim_dmd_advance_path_callback(twin, 1, floor_callback, &user, &p),
+               TAPSIM_ERR_INVALID_ARGUMENT);
+        CHECK(user.calls == 0);
+        UNCHANGED(twin, before);
+        /* The floor is off its rest mid-lift: once the tap is cancelled, it stays where it is,
+         * and no new tap starts until it is back at 0. */
+        TRY(tapsim_dmd_cancel(twin));
+        before = hash_of(twin);
+        EXPECT(tapsim_dmd_begin_tap_with(twin, 1e-3, 0.05, 0.1, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+        UNCHANGED(twin, before);
+        TRY(tapsim_dmd_destroy(twin));
+
+        /* Gravity 0: Γ has no meaning. */
+        c.gravity = 0.0;
+        TRY(tapsim_dmd_create(&c, &twin));
+        TRY(tapsim_dmd_pour(twin, NULL));
+        before = hash_of(twin);
+        EXPECT(tapsim_dmd_begin_tap_gamma(twin, 1.0, 0.05, 0.1, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+        TRY(tapsim_dmd_begin_tap_with(twin, 1e-3, 0.05, 0.0, &p));
+        TRY(tapsim_dmd_cancel(twin));
+        TRY(tapsim_dmd_destroy(twin));
+        free(snap);
+    }
+}
+
+/* A host path: every refusal of the table and callback calls leaves the simulation unchanged. */
+static void paths(tapsim_dmd *sim)
+{
+    enum { STEPS = 40 };
+    tapsim_dmd_config c = small_config();
+    tapsim_dmd *twin = NULL;
+    tapsim_dmd_progress p;
+    floor_user user = {FLOOR_REST, 0, 0};
+    double table[2 * STEPS + 2], bad[2 * STEPS], y = 0.0, ydot = 0.0;
+    unsigned char *snap;
+    size_t size = 0, written = 0, k;
+    uint64_t before, at;
+
+    memset(table, 0, sizeof table);
+    before = hash_of(sim);
+    EXPECT(tapsim_dmd_advance_path_table(sim, 4, table, STEPS, &p), TAPSIM_ERR_IDLE);
+    EXPECT(tapsim_dmd_advance_path_callback(sim, 4, floor_callback, &user, &p), TAPSIM_ERR_IDLE);
+    EXPECT(tapsim_dmd_begin_path(sim, 0, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+    UNCHANGED(sim, before);
+
+    TRY(tapsim_dmd_begin_path(sim, STEPS, &p));
+    CHECK(p.operation == TAPSIM_OPERATION_PATH && p.steps == 0 && p.done == 0);
+    TRY(tapsim_dmd_advance_path_table(sim, 5, table, STEPS, &p));
+    CHECK(p.used == 5 && p.steps == 5);
+    before = hash_of(sim);
+    at = steps_of(sim);
+    p.used = 12345;
+    EXPECT(tapsim_dmd_begin_path(sim, STEPS, &p), TAPSIM_ERR_BUSY);
+    EXPECT(tapsim_dmd_begin_tap(sim, &p), TAPSIM_ERR_BUSY);
+    EXPECT(tapsim_dmd_begin_tap_with(sim, 1e-3, 0.05, 0.1, &p), TAPSIM_ERR_BUSY);
+    EXPECT(tapsim_dmd_begin_run(sim, 5, &p), TAPSIM_ERR_BUSY);
+    EXPECT(tapsim_dmd_advance(sim, 5, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+
+    /* Table: budget, pointers, length, values. */
+    EXPECT(tapsim_dmd_advance_path_table(sim, 0, table, STEPS, &p), TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_dmd_advance_path_table(sim, 5, NULL, STEPS, &p), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_dmd_advance_path_table(sim, 5, NULL, 0, &p), TAPSIM_ERR_NULL);
+    EXPECT(tapsim_dmd_advance_path_table(sim, 5, (const double *)(const void *)((char *)table + 1),
+                                         STEPS, &p),
+           TAPSIM_ERR_MISALIGNED);
+    EXPECT(tapsim_dmd_advance_path_table(sim, 5, table, SIZE_MAX, &p),
+           TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_dmd_advance_path_table(sim, 5, table, (SIZE_MAX / 2) / sizeof(double), &p),
+           TAPSIM_ERR_INVALID_ARGUMENT);
+    /* Rows 0 .. 4 are used already; this call would read rows 5 .. 14. */
+    EXPECT(tapsim_dmd_advance_path_table(sim, 10, table, 0, &p), TAPSIM_ERR_WRONG_LENGTH);
+    EXPECT(tapsim_dmd_advance_path_table(sim, 10, table, 5, &p), TAPSIM_ERR_WRONG_LENGTH);
+    EXPECT(tapsim_dmd_advance_path_table(sim, 10, table, 14, &p), TAPSIM_ERR_WRONG_LENGTH);
+    /* A budget past the path's end reads only to the end: all its rows are needed. */
+    EXPECT(tapsim_dmd_advance_path_table(sim, 1000, table, STEPS - 1, &p),
+           TAPSIM_ERR_WRONG_LENGTH);
+    for (k = 10; k < 2 * 15; k += 3) {
+        memcpy(bad, table, sizeof bad);
+        bad[k] = (k % 2 == 0) ? NAN : INFINITY; /* y or ydot of a row this call reads */
+        EXPECT(tapsim_dmd_advance_path_table(sim, 10, bad, STEPS, &p), TAPSIM_ERR_NOT_FINITE);
+    }
+    memcpy(bad, table, sizeof bad);
+    bad[2 * 14 + 1] = -INFINITY;
+    EXPECT(tapsim_dmd_advance_path_table(sim, 10, bad, STEPS, &p), TAPSIM_ERR_NOT_FINITE);
+
+    /* Callback: NULL, refusals, non-finite or unwritten outputs. */
+    EXPECT(tapsim_dmd_advance_path_callback(sim, 0, floor_callback, &user, &p),
+           TAPSIM_ERR_INVALID_ARGUMENT);
+    EXPECT(tapsim_dmd_advance_path_callback(sim, 5, NULL, &user, &p), TAPSIM_ERR_NULL);
+    CHECK(user.calls == 0);
+    user.mode = FLOOR_REFUSE;
+    user.refuse_at = 6; /* the path's next step: 5 are done */
+    EXPECT(tapsim_dmd_advance_path_callback(sim, 5, floor_callback, &user, &p),
+           TAPSIM_ERR_CALLBACK);
+    CHECK(user.calls == 1);
+    user.mode = FLOOR_NAN_Y;
+    EXPECT(tapsim_dmd_advance_path_callback(sim, 5, floor_callback, &user, &p),
+           TAPSIM_ERR_NOT_FINITE);
+    user.mode = FLOOR_INF_YDOT;
+    EXPECT(tapsim_dmd_advance_path_callback(sim, 5, floor_callback, &user, &p),
+           TAPSIM_ERR_NOT_FINITE);
+    user.mode = FLOOR_UNWRITTEN;
+    EXPECT(tapsim_dmd_advance_path_callback(sim, 5, floor_callback, &user, &p),
+           TAPSIM_ERR_NOT_FINITE);
+    CHECK(user.calls == 4);
+    CHECK(p.used == 12345);
+    CHECK(steps_of(sim) == at);
+    UNCHANGED(sim, before);
+
+    /* Rows past the ones a call reads are not read: a NaN there is fine. */
+    memcpy(bad, table, sizeof bad);
+    bad[2 * 20] = NAN;
+    TRY(tapsim_dmd_snapshot_size(sim, &size));
+    snap = malloc(size);
+    if (snap == NULL) {
+        exit(1);
+    }
+    TRY(tapsim_dmd_snapshot_write(sim, snap, size, &written));
+    TRY(tapsim_dmd_advance_path_table(sim, 10, bad, 15, &p));
+    CHECK(p.used == 10 && p.steps == 15);
+
+    /* A callback refusing mid-call: the steps before stay taken, as a twin that took exactly
+     * those steps (restored from the snapshot, 5 steps in). */
+    user.mode = FLOOR_REFUSE;
+    user.refuse_at = 19;
+    user.calls = 0;
+    p.used = 12345;
+    EXPECT(tapsim_dmd_advance_path_callback(sim, 10, floor_callback, &user, &p),
+           TAPSIM_ERR_CALLBACK);
+    CHECK(user.calls == 4 && p.used == 12345);
+    CHECK(steps_of(sim) == at + 13);
+    TRY(tapsim_dmd_create(&c, &twin));
+    TRY(tapsim_dmd_snapshot_read(twin, snap, size));
+    TRY(tapsim_dmd_advance_path_table(twin, 13, table, 18, &p));
+    CHECK(p.steps == 18);
+    CHECK(hash_of(twin) == hash_of(sim));
+
+    /* The restored twin knows its path's length: the table must reach step STEPS. */
+    before = hash_of(twin);
+    EXPECT(tapsim_dmd_advance_path_table(twin, 1000, table, STEPS - 1, &p),
+           TAPSIM_ERR_WRONG_LENGTH);
+    UNCHANGED(twin, before);
+    TRY(tapsim_dmd_advance_path_table(twin, 1000, table, STEPS, &p));
+    CHECK(p.done == 1 && p.steps == STEPS && p.used == STEPS - 18 &&
+          p.outcome == TAPSIM_OUTCOME_DONE && p.operation == TAPSIM_OPERATION_PATH);
+    before = hash_of(twin);
+    EXPECT(tapsim_dmd_advance_path_table(twin, 1, table, STEPS, &p), TAPSIM_ERR_IDLE);
+    UNCHANGED(twin, before);
+    TRY(tapsim_dmd_destroy(twin));
+
+    /* The rest of the path through the callback, in one call that asks for each step once. */
+    user.mode = FLOOR_REST;
+    user.calls = 0;
+    TRY(tapsim_dmd_advance_path_callback(sim, 1000, floor_callback, &user, &p));
+    CHECK(p.done == 1 && p.steps == STEPS && user.calls == STEPS - 18);
+    TRY(tapsim_dmd_tap_floor(sim, c.tap_amplitude, c.tap_duration, c.tap_rest, 1, &y, &ydot));
+    CHECK(y > 0.0);
+    free(snap);
+}
+
 int main(void)
 {
     tapsim_dmd_config c = small_config();
@@ -331,6 +658,9 @@ int main(void)
     TRY(tapsim_dmd_pour(sim, NULL));
     refusals(sim);
     snapshots(sim);
+    path_handles();
+    taps_with(sim);
+    paths(sim);
     TRY(tapsim_dmd_destroy(sim));
     printf("dmd_bad_input checks %u failures %u\n", checks, failures);
     return failures == 0 ? 0 : 1;
