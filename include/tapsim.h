@@ -381,7 +381,7 @@
 #define TAPSIM_DMD_CONFIG_MAGIC 1413742593
 
 /**
- * Operation (DMD): a host-given floor path (Rust API only so far).
+ * Operation (DMD): a host-given floor path (`tapsim_dmd_begin_path`).
  */
 #define TAPSIM_OPERATION_PATH 4
 
@@ -396,7 +396,7 @@
 #define TAPSIM_OUTCOME_SETTLED 6
 
 /**
- * Outcome (DMD): a tap or run that completed its steps.
+ * Outcome (DMD): a tap, host path or run that completed its steps.
  */
 #define TAPSIM_OUTCOME_DONE 7
 
@@ -601,7 +601,7 @@ typedef struct tapsim_dmd_config {
 typedef uint32_t tapsim_status;
 
 /**
- * Progress of a DMD pour, tap or run.
+ * Progress of a DMD pour, tap, host path or run.
  */
 typedef struct tapsim_dmd_progress {
   /**
@@ -618,7 +618,7 @@ typedef struct tapsim_dmd_progress {
   double time;
   /**
    * Kinetic energy per particle (translational + rotational) at the last check of a pour or at
-   * the end of a tap or run, in m g d (in J when g = 0); 0 before any.
+   * the end of a tap, path or run, in m g d (in J when g = 0); 0 before any.
    */
   double kinetic;
   /**
@@ -1348,6 +1348,7 @@ tapsim_status tapsim_dmd_begin_pour(struct tapsim_dmd *sim, struct tapsim_dmd_pr
  * Starts the configured half-sine tap (`tap_amplitude`, `tap_duration`, `tap_rest`): for steps
  * k = 1 ..= round((τ + t_r)/Δt) the floor is at `a sin(π kΔt/τ)` while kΔt ≤ τ and at rest at
  * 0 after. Run it with `tapsim_dmd_advance`; `progress` (may be NULL) receives the progress.
+ * `tapsim_dmd_begin_tap_with` and `tapsim_dmd_begin_tap_gamma` start a tap of other parameters.
  *
  * # Errors
  * `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY` (nothing poured or imported yet),

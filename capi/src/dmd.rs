@@ -292,6 +292,7 @@ pub unsafe extern "C" fn tapsim_dmd_begin_pour(
 /// Starts the configured half-sine tap (`tap_amplitude`, `tap_duration`, `tap_rest`): for steps
 /// k = 1 ..= round((τ + t_r)/Δt) the floor is at `a sin(π kΔt/τ)` while kΔt ≤ τ and at rest at
 /// 0 after. Run it with `tapsim_dmd_advance`; `progress` (may be NULL) receives the progress.
+/// `tapsim_dmd_begin_tap_with` and `tapsim_dmd_begin_tap_gamma` start a tap of other parameters.
 ///
 /// # Errors
 /// `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY` (nothing poured or imported yet),

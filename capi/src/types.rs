@@ -650,13 +650,13 @@ impl From<Measures> for tapsim_mc_measures {
 /// the struct's meaning changes, so a struct from another version is refused.
 pub const TAPSIM_DMD_CONFIG_MAGIC: u32 = 0x5444_0001;
 
-/// Operation (DMD): a host-given floor path (Rust API only so far).
+/// Operation (DMD): a host-given floor path (`tapsim_dmd_begin_path`).
 pub const TAPSIM_OPERATION_PATH: u32 = 4;
 /// Operation (DMD): a free run with the floor at rest.
 pub const TAPSIM_OPERATION_RUN: u32 = 5;
 /// Outcome (DMD): a pour whose kinetic energy per particle fell below `settle_energy`.
 pub const TAPSIM_OUTCOME_SETTLED: u32 = 6;
-/// Outcome (DMD): a tap or run that completed its steps.
+/// Outcome (DMD): a tap, host path or run that completed its steps.
 pub const TAPSIM_OUTCOME_DONE: u32 = 7;
 
 /// Floor phase (DMD): at rest (outside a tap, or in a tap's rest).
@@ -867,7 +867,7 @@ impl tapsim_dmd_config {
     }
 }
 
-/// Progress of a DMD pour, tap or run.
+/// Progress of a DMD pour, tap, host path or run.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct tapsim_dmd_progress {
@@ -878,7 +878,7 @@ pub struct tapsim_dmd_progress {
     /// Time into the operation, in s (steps · Δt).
     pub time: f64,
     /// Kinetic energy per particle (translational + rotational) at the last check of a pour or at
-    /// the end of a tap or run, in m g d (in J when g = 0); 0 before any.
+    /// the end of a tap, path or run, in m g d (in J when g = 0); 0 before any.
     pub kinetic: f64,
     /// `TAPSIM_OPERATION_*`.
     pub operation: u32,
