@@ -42,15 +42,16 @@ pub mod golden {
     pub const TAPS: u32 = 5;
     /// Lift of each tap, in d.
     pub const GAMMA: f64 = 0.25;
-    /// Pinned at commit e480e39 (the kernel's first MC engine); any change of the engine's results,
-    /// or of the hash's order, changes them.
-    pub const HASH: u64 = 0xa58e_d494_bbe5_916b;
-    /// Bits of the final bulk fraction v, 0.5756533290461653.
-    pub const FRACTION_BITS: u64 = 0x3fe2_6bc0_87c2_c71f;
+    /// Pinned when the trial draws were batched (two words per trial, see `kernel/src/mc/draws.rs`;
+    /// the first engine's golden was 0xa58ed494bbe5916b); any change of the engine's results, or
+    /// of the hash's order, changes them.
+    pub const HASH: u64 = 0x086c_9390_9c72_af2e;
+    /// Bits of the final bulk fraction v, 0.575448682590097.
+    pub const FRACTION_BITS: u64 = 0x3fe2_6a13_5b08_0627;
     /// Trial moves since creation at the end.
-    pub const TRIALS: u64 = 12_586_812;
+    pub const TRIALS: u64 = 12_731_488;
     /// Length and FNV-1a 64 of the scenario's final snapshot: pins the byte format as well.
-    pub const SNAPSHOT: (usize, u64) = (12_204, 0x7069_5031_5a0d_5e82);
+    pub const SNAPSHOT: (usize, u64) = (12_204, 0x41e9_a48f_dd39_3b06);
 
     /// The bed: 500 spheres in a 6 d × 6 d box (about 12 d deep, so the bulk slab
     /// `[2 d, H_s − 2 d]` is well inside it), seed 20240611, everything else default.

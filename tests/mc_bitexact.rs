@@ -1,8 +1,9 @@
 //! Bit-exactness guard for the Monte Carlo hot path: fixed scenarios whose FNV-1a digest (every
-//! position bit, the trial and acceptance counters, δ, the outcomes and the bed measures) was
-//! recorded at commit e480e39. Any optimization of the trial move, the cell list or the neighbour
-//! search must leave these digests unchanged; a deliberate change of the random-draw sequence is a
-//! new golden, said so in its commit.
+//! position bit, the trial and acceptance counters, δ, the outcomes and the bed measures) is
+//! pinned. Any optimization of the trial move, the cell list or the neighbour search must leave
+//! these digests unchanged; a deliberate change of the random-draw sequence is a new golden, said
+//! so in its commit. Pinned at e480e39 (the first engine), re-pinned once when the trial draws
+//! were batched (two words per trial, `kernel/src/mc/draws.rs`).
 
 use tapsim_kernel::mc::{Mc, McConfig, Progress, Tap};
 
@@ -133,9 +134,9 @@ fn narrow_box_scenario() -> u64 {
 }
 
 #[test]
-fn narrow_box_is_bit_identical_to_e480e39() {
+fn narrow_box_is_bit_identical_to_the_pin() {
     let narrow = narrow_box_scenario();
-    const NARROW: u64 = 0xa876_2dcd_31c0_e517;
+    const NARROW: u64 = 0xb62d_2257_d0b3_8f65;
     assert_eq!(
         narrow, NARROW,
         "digest (actual vs expected): {narrow:#018x} vs {NARROW:#018x}"
@@ -143,12 +144,12 @@ fn narrow_box_is_bit_identical_to_e480e39() {
 }
 
 #[test]
-fn trial_path_is_bit_identical_to_e480e39() {
+fn trial_path_is_bit_identical_to_the_pin() {
     let (hard, poured) = hard_sphere_scenario();
     let finite = finite_beta_scenario(&poured);
     println!("hard-sphere digest {hard:#018x}, finite-beta digest {finite:#018x}");
-    const HARD: u64 = 0xd8ab_d219_023f_42fb;
-    const FINITE: u64 = 0xe18d_be25_34f3_fe2a;
+    const HARD: u64 = 0xe11c_c332_dfe9_7ca9;
+    const FINITE: u64 = 0x382d_9681_52f4_0702;
     assert_eq!(
         (hard, finite),
         (HARD, FINITE),

@@ -26,6 +26,7 @@
 pub mod dmd;
 pub mod error;
 pub mod grid;
+mod hint;
 pub mod mc;
 pub mod measure;
 pub mod rng;

@@ -208,14 +208,34 @@ impl<'a> SlotCells<'a> {
         } else {
             // p is at least 1 from the periodic faces: any sphere within 1 of p has a raw
             // difference below 1 < L/2, so its shift is 0 and the plain difference is the cell
-            // search's.
-            list.iter().position(|&j| {
+            // search's. After the front one the scan has no early exit: whether and where a
+            // blocker turns up is random, and a branch on it would be mispredicted on most trials.
+            let r2_of = |j: u32| {
                 let q = &positions[j as usize];
-                let dx = q[0] - p[0];
-                let dy = q[1] - p[1];
-                let dz = q[2] - p[2];
-                self.hit(dx * dx + dy * dy + dz * dz, q, p)
-            })
+                let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
+                dx * dx + dy * dy + dz * dz
+            };
+            // The front one (last trial's blocker) first, with a branch: it blocks often.
+            if list.first().is_some_and(|&j| r2_of(j) < Self::SURE) {
+                return true;
+            }
+            let (mut sure, mut near, mut at) = (false, false, 0);
+            for (k, &j) in list.iter().enumerate().skip(1) {
+                let r2 = r2_of(j);
+                let hit = r2 < Self::SURE;
+                at = if hit & !sure { k } else { at };
+                sure |= hit;
+                near |= r2 < 1.0;
+            }
+            if sure {
+                Some(at)
+            } else if near {
+                // Within rounding of contact: the exact test (rare).
+                list.iter()
+                    .position(|&j| self.hit(r2_of(j), &positions[j as usize], p))
+            } else {
+                None
+            }
         };
         match found {
             Some(k) => {
@@ -258,8 +278,11 @@ impl<'a> SlotCells<'a> {
     fn hit(&self, r2: f64, q: &[f64; 3], p: &[f64; 3]) -> bool {
         // Closer than 1 − 10⁻¹⁰ (cells are at least 1 wide): the cell coordinates of p and q, even
         // as rounded, differ by at most one on every axis, so the cell search looks at q's cell.
-        r2 < 1.0 && (r2 < 1.0 - 2e-10 || self.neighbour_cells(q, p))
+        r2 < 1.0 && (r2 < Self::SURE || self.neighbour_cells(q, p))
     }
+
+    /// Below this squared distance a hit needs no cell check (see [`SlotCells::hit`]).
+    const SURE: f64 = 1.0 - 2e-10;
 
     /// Whether `q`'s cell is one of the 27 around `p`'s (a hit within rounding of contact).
     #[cold]

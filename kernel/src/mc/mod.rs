@@ -8,18 +8,21 @@
 
 mod cells;
 mod config;
+mod draws;
 mod replay;
 mod verlet;
 
 pub use config::{LateralAmplitude, McConfig, SettleRule, PAPER_PARTICLES};
 
 use crate::grid::NeighbourGrid;
+use crate::hint;
 use crate::measure::{self, Bed};
 use crate::rng::Rng;
 use crate::storage::Carver;
 use crate::{Error, Storage, StorageSize, World};
 use cells::SlotCells;
 use config::Derived;
+use draws::{Draw, Drawer};
 use verlet::VerletLists;
 
 /// A tap.
@@ -154,6 +157,20 @@ impl Settle {
         passes: 0,
         fraction: 0.0,
         height: 0.0,
+    };
+}
+
+/// The trials of one batch that the draws did not reject: (index in the batch, draws).
+#[derive(Clone, Copy)]
+struct Batch {
+    kept: [(u32, Draw); draws::BATCH],
+    len: usize,
+}
+
+impl Batch {
+    const EMPTY: Batch = Batch {
+        kept: [(0, Draw::NONE); draws::BATCH],
+        len: 0,
     };
 }
 
@@ -696,25 +713,67 @@ impl<'a> Mc<'a> {
     }
 
     /// Runs up to `n` trial moves; returns how many ran (fewer only if a cell would overflow).
+    ///
+    /// Trials are drawn a batch at a time (see [`draws`]): the survivors of the draws are packed
+    /// without a branch, then run in order. On a big bed the batches are pipelined so that the
+    /// memory a trial reads is already on its way when it runs: batch `b + 2` is drawn and its
+    /// movers' data requested, then the neighbours of batch `b + 1`'s movers are requested, then
+    /// batch `b` runs. The generator ends after the draws of the trials that ran, exactly as if
+    /// each trial had drawn for itself.
     fn run_trials(&mut self, n: u64) -> u64 {
         if !self.lists.valid() && self.delta <= verlet::MAX_DELTA && self.cells.wide_enough() {
             self.lists
                 .build(&self.derived.world, &self.cells, self.positions);
         }
+        let drawer = Drawer {
+            n: self.positions.len() as u32,
+            delta: self.delta,
+            gravity: self.config.gravity,
+            beta: self.config.beta,
+        };
+        let warm = self.positions.len() >= draws::WARM_FROM;
+        let start = self.rng.clone();
+        let mut batches = [Batch::EMPTY; 3];
+        let total = n.div_ceil(draws::BATCH as u64);
+        let size = |b: u64| (n - b * draws::BATCH as u64).min(draws::BATCH as u64) as usize;
+        for b in 0..total.min(2) {
+            self.draw_batch(&drawer, &mut batches[b as usize], size(b), warm);
+        }
+        if warm && total > 1 {
+            self.warm_batch(&batches[1]);
+        }
         // Count in registers; the counters are settled once per call.
         let mut accepted = 0u64;
-        let mut done = n;
-        for k in 0..n {
-            let before = self.rng.clone();
-            match self.trial() {
-                Ok(a) => accepted += u64::from(a),
-                Err(_) => {
-                    self.rng = before;
-                    done = k;
-                    break;
+        let mut done = 0u64;
+        for b in 0..total {
+            if b + 2 < total {
+                let slot = &mut batches[((b + 2) % 3) as usize];
+                self.draw_batch(&drawer, slot, size(b + 2), warm);
+            }
+            if warm && b + 1 < total {
+                self.warm_batch(&batches[((b + 1) % 3) as usize]);
+            }
+            let batch = &batches[(b % 3) as usize];
+            for &(t, draw) in &batch.kept[..batch.len] {
+                match self.trial(&draw) {
+                    Ok(a) => accepted += u64::from(a),
+                    Err(_) => {
+                        // Rare (a full cell): replay the draws of the trials that ran.
+                        done += u64::from(t);
+                        self.rng = start;
+                        for _ in 0..done {
+                            drawer.draw(&mut self.rng);
+                        }
+                        return self.count_trials(done, accepted);
+                    }
                 }
             }
+            done += size(b) as u64;
         }
+        self.count_trials(done, accepted)
+    }
+
+    fn count_trials(&mut self, done: u64, accepted: u64) -> u64 {
         self.settle.accepted += accepted;
         self.settle.window_accepted += accepted;
         self.accepted += accepted;
@@ -723,42 +782,43 @@ impl<'a> Mc<'a> {
         done
     }
 
-    /// On a big bed, starts loading the data of the particle the next trial will move (its draw is
-    /// peeked from a copy of the generator, after this trial's last draw): the loads overlap the
-    /// rest of this trial instead of stalling the next.
+    /// Draws the next `m` trials into `batch`, keeping those the draws do not reject; with
+    /// `warm`, requests each mover's data.
     #[inline(always)]
-    fn touch_next(&self) {
-        let n = self.positions.len();
-        if n < 1 << 13 {
-            return;
+    fn draw_batch(&mut self, drawer: &Drawer, batch: &mut Batch, m: usize, warm: bool) {
+        let mut kept = 0;
+        for t in 0..m {
+            let draw = drawer.draw(&mut self.rng);
+            if warm {
+                let i = draw.particle as usize;
+                hint::prefetch(self.positions, i);
+                self.lists.prefetch(i);
+            }
+            batch.kept[kept] = (t as u32, draw);
+            kept += usize::from(!draw.rejected);
         }
-        let j = self.rng.clone().below(n as u32) as usize;
-        core::hint::black_box(self.positions[j][1] + self.lists.touch(j));
+        batch.len = kept;
     }
 
-    /// One Metropolis trial move (PHYSICS.md §1). Returns whether it was accepted.
+    /// Requests the positions of the listed neighbours of each mover in `batch`.
+    #[inline(always)]
+    fn warm_batch(&self, batch: &Batch) {
+        for &(_, draw) in &batch.kept[..batch.len] {
+            for &j in self.lists.list(draw.particle as usize) {
+                hint::prefetch(self.positions, j as usize);
+            }
+        }
+    }
+
+    /// One Metropolis trial move (PHYSICS.md §1) with the given draws. Returns whether it was
+    /// accepted.
     #[inline]
-    fn trial(&mut self) -> Result<bool, Error> {
-        let i = self.rng.below(self.positions.len() as u32) as usize;
+    fn trial(&mut self, draw: &Draw) -> Result<bool, Error> {
+        let i = draw.particle as usize;
         let p = self.positions[i];
-        let d = self.delta;
-        let step = [
-            self.rng.symmetric(d),
-            self.rng.symmetric(d),
-            self.rng.symmetric(d),
-        ];
+        let step = draw.step;
         let y = p[1] + step[1];
         if y < 0.5 || y > self.derived.top {
-            self.touch_next();
-            return Ok(false);
-        }
-        // The cheap Metropolis test first: at β* = ∞ half of all trials end here.
-        let energy = self.config.gravity * step[1];
-        let rejected = energy > 0.0
-            && (self.config.beta == f64::INFINITY
-                || uphill_rejected(self.rng.uniform(), self.config.beta * energy));
-        self.touch_next();
-        if rejected {
             return Ok(false);
         }
         let w = &self.derived.world;
@@ -827,23 +887,4 @@ impl<'a> Mc<'a> {
             outcome: s.outcome,
         }
     }
-}
-
-/// The Metropolis rejection `u ≥ exp(−x)` for an uphill move (x = β* ΔE > 0), with the same answer
-/// but `exp` evaluated only when `u` falls within rounding of the bracket
-/// `1 − x < exp(−x) ≤ 1 − x + x²/2`, which is narrow at the small x of a trial move.
-#[inline]
-fn uphill_rejected(u: f64, x: f64) -> bool {
-    // Both bounds are computed to ~10⁻¹⁶ and libm's exp is within 1 ulp: a 10⁻¹² margin is safe.
-    const MARGIN: f64 = 1e-12;
-    if x < 0.5 {
-        let lower = 1.0 - x;
-        if u < lower - MARGIN {
-            return false;
-        }
-        if u > lower + 0.5 * x * x + MARGIN {
-            return true;
-        }
-    }
-    u >= libm::exp(-x)
 }

@@ -15,6 +15,7 @@
 //! around a point visits distinct cells) and δ is small against the skin.
 
 use super::cells::SlotCells;
+use crate::hint;
 use crate::World;
 
 /// How far (in d) a particle may move from its reference before its list is rebuilt.
@@ -116,10 +117,22 @@ impl<'a> VerletLists<'a> {
         dx * dx + dy * dy + dz * dz <= SKIN * SKIN
     }
 
-    /// Reads `i`'s reference, length and first list entry (to bring them into cache).
+    /// Requests `i`'s reference, length and list into cache.
     #[inline(always)]
-    pub(crate) fn touch(&self, i: usize) -> f64 {
-        self.refs[i][1] + f64::from(self.len[i]) + f64::from(self.ids[i * LIST])
+    pub(crate) fn prefetch(&self, i: usize) {
+        hint::prefetch(self.refs, i);
+        hint::prefetch(self.len, i);
+        hint::prefetch(self.ids, i * LIST);
+    }
+
+    /// The list of `i` as it stands, or nothing if the lists are not valid.
+    #[inline]
+    pub(crate) fn list(&self, i: usize) -> &[u32] {
+        if !self.valid {
+            return &[];
+        }
+        let len = (self.len[i] as usize).min(LIST);
+        &self.ids[i * LIST..i * LIST + len]
     }
 
     /// The list of `i`, in no particular order (the caller may reorder it).
