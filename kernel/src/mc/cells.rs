@@ -192,8 +192,9 @@ impl<'a> SlotCells<'a> {
 
     /// Whether any sphere at `positions[j]`, `j` in `list` (none of them the mover), blocks a sphere
     /// at `p` in the sense of [`SlotCells::blocks`]: the same answer, faster. Needs
-    /// [`SlotCells::wide_enough`]. A blocker found is moved to the front of `list` (whose order
-    /// means nothing otherwise): the spheres a particle rests on block most of its moves.
+    /// [`SlotCells::wide_enough`]. The nearest candidate, if it blocks, is moved to the front of
+    /// `list` (whose order means nothing otherwise): the spheres a particle rests on block most of
+    /// its moves, so the front one is tried first.
     #[inline]
     pub(crate) fn any_blocks(
         &self,
@@ -208,34 +209,19 @@ impl<'a> SlotCells<'a> {
         } else {
             // p is at least 1 from the periodic faces: any sphere within 1 of p has a raw
             // difference below 1 < L/2, so its shift is 0 and the plain difference is the cell
-            // search's. After the front one the scan has no early exit: whether and where a
-            // blocker turns up is random, and a branch on it would be mispredicted on most trials.
-            let r2_of = |j: u32| {
+            // search's.
+            Self::nearest(list, |j| {
                 let q = &positions[j as usize];
                 let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
                 dx * dx + dy * dy + dz * dz
-            };
-            // The front one (last trial's blocker) first, with a branch: it blocks often.
-            if list.first().is_some_and(|&j| r2_of(j) < Self::SURE) {
-                return true;
-            }
-            let (mut sure, mut near, mut at) = (false, false, 0);
-            for (k, &j) in list.iter().enumerate().skip(1) {
-                let r2 = r2_of(j);
-                let hit = r2 < Self::SURE;
-                at = if hit & !sure { k } else { at };
-                sure |= hit;
-                near |= r2 < 1.0;
-            }
-            if sure {
-                Some(at)
-            } else if near {
-                // Within rounding of contact: the exact test (rare).
-                list.iter()
-                    .position(|&j| self.hit(r2_of(j), &positions[j as usize], p))
-            } else {
-                None
-            }
+            })
+            .and_then(|(k, r2)| {
+                (r2 < Self::SURE
+                    || list
+                        .iter()
+                        .any(|&j| self.hit_plain(&positions[j as usize], p)))
+                .then_some(k)
+            })
         };
         match found {
             Some(k) => {
@@ -244,6 +230,33 @@ impl<'a> SlotCells<'a> {
             }
             None => false,
         }
+    }
+
+    /// The candidate of `list` nearest by `r2_of` and its squared distance, if that is below 1 (a
+    /// hit, or within rounding of one). The front candidate is tried first, with a branch (it blocks
+    /// often); after it the scan has no early exit: whether and where a blocker turns up is random,
+    /// and a branch on it would be mispredicted on most trials.
+    #[inline(always)]
+    fn nearest(list: &[u32], r2_of: impl Fn(u32) -> f64) -> Option<(usize, f64)> {
+        let first = r2_of(*list.first()?);
+        if first < Self::SURE {
+            return Some((0, first));
+        }
+        let (mut nearest, mut at) = (first, 0);
+        for (k, &j) in list.iter().enumerate().skip(1) {
+            let r2 = r2_of(j);
+            let closer = r2 < nearest;
+            at = if closer { k } else { at };
+            nearest = if closer { r2 } else { nearest };
+        }
+        (nearest < 1.0).then_some((at, nearest))
+    }
+
+    /// [`SlotCells::hit`] for a plain (unshifted) difference.
+    #[cold]
+    fn hit_plain(&self, q: &[f64; 3], p: &[f64; 3]) -> bool {
+        let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
+        self.hit(dx * dx + dy * dy + dz * dz, q, p)
     }
 
     /// Whether the sphere at `q` (particle `j`, not the one moving) blocks a sphere at `p` in the
