@@ -192,8 +192,9 @@ impl<'a> SlotCells<'a> {
 
     /// Whether any sphere at `positions[j]`, `j` in `list` (none of them the mover), blocks a sphere
     /// at `p` in the sense of [`SlotCells::blocks`]: the same answer, faster. Needs
-    /// [`SlotCells::wide_enough`]. A blocker found is moved to the front of `list` (whose order
-    /// means nothing otherwise): the spheres a particle rests on block most of its moves.
+    /// [`SlotCells::wide_enough`]. The nearest candidate, if it blocks, is moved to the front of
+    /// `list` (whose order means nothing otherwise): the spheres a particle rests on block most of
+    /// its moves, so the front one is tried first.
     #[inline]
     pub(crate) fn any_blocks(
         &self,
@@ -209,12 +210,17 @@ impl<'a> SlotCells<'a> {
             // p is at least 1 from the periodic faces: any sphere within 1 of p has a raw
             // difference below 1 < L/2, so its shift is 0 and the plain difference is the cell
             // search's.
-            list.iter().position(|&j| {
+            Self::nearest(list, |j| {
                 let q = &positions[j as usize];
-                let dx = q[0] - p[0];
-                let dy = q[1] - p[1];
-                let dz = q[2] - p[2];
-                self.hit(dx * dx + dy * dy + dz * dz, q, p)
+                let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
+                dx * dx + dy * dy + dz * dz
+            })
+            .and_then(|(k, r2)| {
+                (r2 < Self::SURE
+                    || list
+                        .iter()
+                        .any(|&j| self.hit_plain(&positions[j as usize], p)))
+                .then_some(k)
             })
         };
         match found {
@@ -224,6 +230,33 @@ impl<'a> SlotCells<'a> {
             }
             None => false,
         }
+    }
+
+    /// The candidate of `list` nearest by `r2_of` and its squared distance, if that is below 1 (a
+    /// hit, or within rounding of one). The front candidate is tried first, with a branch (it blocks
+    /// often); after it the scan has no early exit: whether and where a blocker turns up is random,
+    /// and a branch on it would be mispredicted on most trials.
+    #[inline(always)]
+    fn nearest(list: &[u32], r2_of: impl Fn(u32) -> f64) -> Option<(usize, f64)> {
+        let first = r2_of(*list.first()?);
+        if first < Self::SURE {
+            return Some((0, first));
+        }
+        let (mut nearest, mut at) = (first, 0);
+        for (k, &j) in list.iter().enumerate().skip(1) {
+            let r2 = r2_of(j);
+            let closer = r2 < nearest;
+            at = if closer { k } else { at };
+            nearest = if closer { r2 } else { nearest };
+        }
+        (nearest < 1.0).then_some((at, nearest))
+    }
+
+    /// [`SlotCells::hit`] for a plain (unshifted) difference.
+    #[cold]
+    fn hit_plain(&self, q: &[f64; 3], p: &[f64; 3]) -> bool {
+        let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
+        self.hit(dx * dx + dy * dy + dz * dz, q, p)
     }
 
     /// Whether the sphere at `q` (particle `j`, not the one moving) blocks a sphere at `p` in the
@@ -258,8 +291,11 @@ impl<'a> SlotCells<'a> {
     fn hit(&self, r2: f64, q: &[f64; 3], p: &[f64; 3]) -> bool {
         // Closer than 1 − 10⁻¹⁰ (cells are at least 1 wide): the cell coordinates of p and q, even
         // as rounded, differ by at most one on every axis, so the cell search looks at q's cell.
-        r2 < 1.0 && (r2 < 1.0 - 2e-10 || self.neighbour_cells(q, p))
+        r2 < 1.0 && (r2 < Self::SURE || self.neighbour_cells(q, p))
     }
+
+    /// Below this squared distance a hit needs no cell check (see [`SlotCells::hit`]).
+    const SURE: f64 = 1.0 - 2e-10;
 
     /// Whether `q`'s cell is one of the 27 around `p`'s (a hit within rounding of contact).
     #[cold]
