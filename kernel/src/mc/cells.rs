@@ -233,17 +233,22 @@ impl<'a> SlotCells<'a> {
     }
 
     /// The candidate of `list` nearest by `r2_of` and its squared distance, if that is below 1 (a
-    /// hit, or within rounding of one). The front candidate is tried first, with a branch (it blocks
-    /// often); after it the scan has no early exit: whether and where a blocker turns up is random,
+    /// hit, or within rounding of one). The front two are tried first, with one branch (they block
+    /// often); after them the scan has no early exit: whether and where a blocker turns up is random,
     /// and a branch on it would be mispredicted on most trials.
     #[inline(always)]
     fn nearest(list: &[u32], r2_of: impl Fn(u32) -> f64) -> Option<(usize, f64)> {
         let first = r2_of(*list.first()?);
-        if first < Self::SURE {
-            return Some((0, first));
+        let second = list.get(1).map_or(f64::INFINITY, |&j| r2_of(j));
+        let (mut nearest, mut at) = if second < first {
+            (second, 1)
+        } else {
+            (first, 0)
+        };
+        if nearest < Self::SURE {
+            return Some((at, nearest));
         }
-        let (mut nearest, mut at) = (first, 0);
-        for (k, &j) in list.iter().enumerate().skip(1) {
+        for (k, &j) in list.iter().enumerate().skip(2) {
             let r2 = r2_of(j);
             let closer = r2 < nearest;
             at = if closer { k } else { at };

@@ -827,16 +827,18 @@ impl<'a> Mc<'a> {
             y,
             World::wrap(p[2] + step[2], w.lz),
         ];
-        let listed = self.lists.valid() && self.lists.inside(i, &q);
-        if listed {
-            // Every sphere i could overlap at q is on its list (see `verlet`).
-            if self
+        // A blocker on i's list blocks for sure; only a trial beyond the skin that the list does
+        // not block needs the cell search to be sure it is free (see `verlet`).
+        let valid = self.lists.valid();
+        if valid
+            && self
                 .cells
                 .any_blocks(self.positions, self.lists.list_mut(i), &q)
-            {
-                return Ok(false);
-            }
-        } else {
+        {
+            return Ok(false);
+        }
+        let listed = valid && self.lists.inside(i, &q);
+        if !listed {
             // The particle that blocked i last time often blocks it again: try it first. `order`
             // is dilation scratch, so a hint may be any index; it only ever saves time.
             let hint = self.order[i] as usize;
