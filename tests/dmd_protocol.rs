@@ -90,13 +90,9 @@ fn host_path_replaying_the_half_sine_equals_the_tap() {
     let tap = HalfSine::PAPER;
     let dt = tapped.time_step();
     let steps = tapped.tap_steps(&tap);
-    let floor = |k: u64| {
-        if k >= steps {
-            (0.0, 0.0)
-        } else {
-            tap.floor(k as f64 * dt)
-        }
-    };
+    let floor = |k: u64| tap.floor_at_step(k, dt);
+    assert_eq!(floor(steps), (0.0, 0.0), "a tap ends with the floor home");
+    assert_eq!(floor(1), tap.floor(dt));
     tapped.tap().unwrap();
     closure.begin_path(steps).unwrap();
     let mut drive = floor;
@@ -123,9 +119,12 @@ fn refused_path_steps_change_nothing() {
     let config = small();
     let mut sim = new_dmd(&config);
     sim.pour().unwrap();
+    assert_eq!(sim.path_steps(), None);
     sim.begin_path(10).unwrap();
+    assert_eq!(sim.path_steps(), Some((0, 10)));
     let mut good = |_k: u64| (1e-4, 0.0);
     sim.advance_path(3, &mut good).unwrap();
+    assert_eq!(sim.path_steps(), Some((3, 10)));
     let before = bits(&sim);
     let mut bad = |_k: u64| (f64::NAN, 0.0);
     assert_eq!(sim.advance_path(3, &mut bad), Err(Error::NotFinite));
@@ -137,7 +136,13 @@ fn refused_path_steps_change_nothing() {
     );
     assert_eq!(bits(&sim), before);
     assert_eq!(sim.advance(1), Err(Error::InvalidArgument));
+    assert_eq!(
+        sim.path_steps(),
+        Some((3, 10)),
+        "refused steps are not counted"
+    );
     assert!(sim.advance_path(u64::MAX, &mut good).unwrap().done());
+    assert_eq!(sim.path_steps(), None);
     // The floor is left at 1e-4 m: a half-sine tap must start from rest at 0.
     assert_eq!(sim.begin_tap(), Err(Error::InvalidArgument));
 }

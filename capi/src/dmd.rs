@@ -8,7 +8,6 @@
 use core::ffi::c_void;
 
 use tapsim_kernel::dmd::{Dmd, DmdConfig, FloorDrive, FloorTable, HalfSine};
-use tapsim_kernel::snapshot::HEADER_LEN;
 
 use crate::ptr::{self, Layout, Region};
 use crate::status::*;
@@ -40,10 +39,6 @@ pub(crate) struct Handle {
     pub(crate) region: Region,
     /// Bytes from the buffer's start to the handle (alignment padding).
     offset: usize,
-    /// Steps of the host path in progress (set by `tapsim_dmd_begin_path` and by a snapshot read
-    /// mid-path; meaningless otherwise): the kernel does not say, and a table call checks its
-    /// rows against it before it takes any step.
-    path_steps: u64,
     dmd: Dmd<'static>,
 }
 
@@ -167,7 +162,6 @@ pub unsafe extern "C" fn tapsim_dmd_init(
             owned: false,
             region: carved.region,
             offset: carved.offset,
-            path_steps: 0,
             dmd,
         };
         out.write(ptr::install(carved.handle, handle));
@@ -224,7 +218,6 @@ pub unsafe extern "C" fn tapsim_dmd_create(
             owned: true,
             region: carved.region,
             offset: carved.offset,
-            path_steps: 0,
             dmd,
         };
         out.write(ptr::install(carved.handle, handle));
@@ -452,12 +445,7 @@ pub unsafe extern "C" fn tapsim_dmd_tap_floor(
         if !(1..=steps).contains(&step) {
             return Err(TAPSIM_ERR_INVALID_ARGUMENT);
         }
-        // As `Dmd::advance` drives a tap: the half sine at step times, the last step at rest.
-        let (height, velocity) = if step == steps {
-            (0.0, 0.0)
-        } else {
-            tap.floor(step as f64 * d.time_step())
-        };
+        let (height, velocity) = tap.floor_at_step(step, d.time_step());
         y.write(height);
         ydot.write(velocity);
         Ok(())
@@ -486,7 +474,6 @@ pub unsafe extern "C" fn tapsim_dmd_begin_path(
         // SAFETY: the function's contract.
         let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let p = kernel(handle.dmd.begin_path(steps))?;
-        handle.path_steps = steps;
         ptr::write_optional(out, p.into());
         Ok(())
     })
@@ -535,9 +522,12 @@ pub unsafe extern "C" fn tapsim_dmd_advance_path_table(
         // SAFETY: the function's contract.
         let table = unsafe { ptr::input_slice(table, doubles, &handle.region) }?;
         let table = table.as_chunks::<2>().0;
-        // A zero budget takes no step: it only says whether a path runs and how far it is.
-        let done = kernel(handle.dmd.advance_path(0, &mut FloorTable(&[])))?.steps;
-        let last = done.saturating_add(budget).min(handle.path_steps);
+        let (done, steps) = match handle.dmd.path_steps() {
+            Some(path) => path,
+            None if handle.dmd.busy() => return Err(TAPSIM_ERR_INVALID_ARGUMENT),
+            None => return Err(TAPSIM_ERR_IDLE),
+        };
+        let last = done.saturating_add(budget).min(steps);
         let (from, to) = (usize::try_from(done), usize::try_from(last));
         let read = match (from, to) {
             (Ok(from), Ok(to)) => table.get(from..to),
@@ -1084,23 +1074,6 @@ pub unsafe extern "C" fn tapsim_dmd_snapshot_read(
     ffi_boundary!(dmd = sim, |handle| {
         // SAFETY: the function's contract.
         let bytes = unsafe { ptr::input_slice(bytes, len, &handle.region) }?;
-        kernel(handle.dmd.read_snapshot(bytes))?;
-        handle.path_steps = snapshot_path_steps(bytes);
-        Ok(())
+        kernel(handle.dmd.read_snapshot(bytes))
     })
-}
-
-/// The steps of the host path an accepted snapshot was taken in (0 outside a path), for the table
-/// check of `tapsim_dmd_advance_path_table`: the phase (3 = path) and its step count at payload
-/// offsets 88 and 92 of the layout `Dmd::write_snapshot` documents.
-fn snapshot_path_steps(bytes: &[u8]) -> u64 {
-    const PHASE: usize = HEADER_LEN + 88;
-    const COUNT: usize = HEADER_LEN + 92;
-    const PATH: u32 = 3;
-    let phase = bytes.get(PHASE..PHASE + 4).and_then(|b| b.try_into().ok());
-    let count = bytes.get(COUNT..COUNT + 8).and_then(|b| b.try_into().ok());
-    match (phase.map(u32::from_le_bytes), count.map(u64::from_le_bytes)) {
-        (Some(PATH), Some(steps)) => steps,
-        _ => 0,
-    }
 }

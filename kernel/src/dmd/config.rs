@@ -59,6 +59,17 @@ impl HalfSine {
         }
     }
 
+    /// The floor `(y_f, ẏ_f)` the tap sets at the end of its step `k` (1 ..= [`HalfSine::steps`])
+    /// of `dt` (s): the half sine at t = k Δt, and at rest at 0 on the last step (so a tap always
+    /// ends with the floor home, whatever the rounding of its length).
+    pub fn floor_at_step(&self, k: u64, dt: f64) -> (f64, f64) {
+        if k >= self.steps(dt) {
+            (0.0, 0.0)
+        } else {
+            self.floor(k as f64 * dt)
+        }
+    }
+
     /// Whole steps of `dt` (s) in one tap, `round((τ + t_r)/Δt)`.
     pub fn steps(&self, dt: f64) -> u64 {
         libm::round((self.duration + self.rest) / dt) as u64

@@ -498,6 +498,14 @@ impl<'a> Dmd<'a> {
         Ok(self.progress(0))
     }
 
+    /// `(steps done, steps in all)` of the host path in progress, or `None` if no path is.
+    pub fn path_steps(&self) -> Option<(u64, u64)> {
+        match self.phase {
+            Phase::Path(steps) => Some((self.op.steps, steps)),
+            _ => None,
+        }
+    }
+
     /// Starts a free run of `steps` steps with the floor held where it is, at rest.
     ///
     /// # Errors
@@ -536,14 +544,7 @@ impl<'a> Dmd<'a> {
                 Phase::Idle if used == 0 => return Err(Error::Idle),
                 Phase::Path(_) => return Err(Error::InvalidArgument),
                 _ if used >= budget || self.phase == Phase::Idle => return Ok(self.progress(used)),
-                Phase::Tap(tap) => {
-                    let k = self.op.steps + 1;
-                    if k >= tap.steps(self.derived.dt) {
-                        (0.0, 0.0)
-                    } else {
-                        tap.floor(k as f64 * self.derived.dt)
-                    }
-                }
+                Phase::Tap(tap) => tap.floor_at_step(self.op.steps + 1, self.derived.dt),
                 _ => (self.floor.height, 0.0),
             };
             self.step_to(floor.0, floor.1)?;
