@@ -21,7 +21,7 @@
 use crate::rng::Rng;
 
 /// Trials drawn per batch (`Mc::run_trials` draws a batch, then runs its survivors).
-pub(crate) const BATCH: usize = 16;
+pub(crate) const BATCH: usize = 32;
 
 /// From this many particles on, batches are pipelined with cache hints (below it the bed is in
 /// cache anyway).
