@@ -44,8 +44,8 @@ fn finish(sim: &mut Dmd<'_>) {
 /// two paper taps. A change of the hash means a change of the dynamics (or of the hash order).
 #[test]
 fn golden_state_hash() {
-    const HASH: u64 = 0x6a0e_29f6_12d4_8d18;
-    const V: [f64; 3] = [0.611_007_5, 0.622_024_3, 0.620_657_5];
+    const HASH: u64 = 0x0b3d_ae3c_8e32_d0c1;
+    const V: [f64; 3] = [0.636_007_1, 0.640_716_4, 0.638_344_2];
     let config = DmdConfig {
         particles: 200,
         box_x: 5.0,
