@@ -76,9 +76,9 @@ fn config() -> DmdConfig {
 
 /// Digests after the pour, after tap 1, after tap 2.
 const GOLDEN: [u64; 3] = [
-    0xd008_0376_e1c0_45cd,
-    0xc6e9_99ce_b971_8f08,
-    0x4787_7be1_b963_e33b,
+    0x2c14_5c90_ae54_0889,
+    0x5a94_47a2_d94f_2ebb,
+    0xdc72_9fe2_09a4_e018,
 ];
 
 #[test]

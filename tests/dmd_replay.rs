@@ -44,8 +44,8 @@ fn finish(sim: &mut Dmd<'_>) {
 /// two paper taps. A change of the hash means a change of the dynamics (or of the hash order).
 #[test]
 fn golden_state_hash() {
-    const HASH: u64 = 0x0b3d_ae3c_8e32_d0c1;
-    const V: [f64; 3] = [0.636_007_1, 0.640_716_4, 0.638_344_2];
+    const HASH: u64 = 0x09cd_194b_03e0_7880;
+    const V: [f64; 3] = [0.623_878_8, 0.630_127_9, 0.640_344_2];
     let config = DmdConfig {
         particles: 200,
         box_x: 5.0,

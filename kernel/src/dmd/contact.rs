@@ -104,11 +104,6 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-#[inline]
-fn norm(a: &[f64; 3]) -> f64 {
-    libm::sqrt(dot(a, a))
-}
-
 /// Walton's Mindlin-like tangential spring: one update of `h` for the tangential displacement
 /// `ds` (m, in the tangent plane of `n`), normal force `normal` (N), friction `mu` and initial
 /// stiffness `kt0` (N/m). `h.normal_old` becomes `normal`.
@@ -125,18 +120,21 @@ fn norm(a: &[f64; 3]) -> f64 {
 /// not taken for a reversal).
 pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu: f64, kt0: f64) {
     let t = &mut h.force;
-    // Rotate T into the tangent plane, keeping its magnitude.
-    let tn = dot(t, n);
-    if tn != 0.0 {
-        let mag = norm(t);
+    // Rotate T into the tangent plane keeping its magnitude: the slip axis is the direction of
+    // T's in-plane part p, and |T| is reused as the rotated magnitude (no second norm).
+    let t2 = dot(t, t);
+    let (mut tmag, mut axis) = (0.0, [0.0; 3]);
+    if t2 > 0.0 {
+        let tn = dot(t, n);
         let p = [t[0] - tn * n[0], t[1] - tn * n[1], t[2] - tn * n[2]];
-        let pm = norm(&p);
-        *t = if pm > 0.0 {
-            let s = mag / pm;
-            [p[0] * s, p[1] * s, p[2] * s]
+        let p2 = dot(&p, &p);
+        if p2 > 0.0 {
+            tmag = libm::sqrt(t2);
+            let inv = 1.0 / libm::sqrt(p2);
+            axis = [p[0] * inv, p[1] * inv, p[2] * inv];
         } else {
-            [0.0; 3]
-        };
+            *t = [0.0; 3];
+        }
     }
     if h.normal_old > 0.0 {
         h.turning *= normal / h.normal_old;
@@ -147,16 +145,17 @@ pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu:
         return;
     }
     let limit = mu * normal;
-    let tmag = norm(t);
-    let (mut axis, along) = if tmag > 0.0 {
-        let a = [t[0] / tmag, t[1] / tmag, t[2] / tmag];
-        (a, dot(ds, &a))
+    let along = if tmag > 0.0 {
+        dot(ds, &axis)
     } else {
-        let s = norm(ds);
-        if s == 0.0 {
+        let s2 = dot(ds, ds);
+        if s2 == 0.0 {
             return;
         }
-        ([ds[0] / s, ds[1] / s, ds[2] / s], s)
+        let s = libm::sqrt(s2);
+        let inv = 1.0 / s;
+        axis = [ds[0] * inv, ds[1] * inv, ds[2] * inv];
+        s
     };
     let across = [
         ds[0] - along * axis[0],
@@ -190,9 +189,10 @@ pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu:
         scalar * axis[1] + kt0 * across[1],
         scalar * axis[2] + kt0 * across[2],
     ];
-    let m = norm(t);
-    if m > limit {
-        let s = limit / m;
+    // Sliding: |T| ≤ μN, compared squared (the root only when the cap applies).
+    let m2 = dot(t, t);
+    if m2 > limit * limit {
+        let s = limit / libm::sqrt(m2);
         *t = [t[0] * s, t[1] * s, t[2] * s];
     }
 }

@@ -463,7 +463,8 @@ pub(crate) fn forces(
             let dist = libm::sqrt(dot(&s, &s));
             let alpha = w.diameter - dist;
             let n = if dist > 0.0 {
-                [s[0] / dist, s[1] / dist, s[2] / dist]
+                let inv = 1.0 / dist;
+                [s[0] * inv, s[1] * inv, s[2] * inv]
             } else {
                 [0.0, 1.0, 0.0]
             };
