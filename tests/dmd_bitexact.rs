@@ -76,9 +76,9 @@ fn config() -> DmdConfig {
 
 /// Digests after the pour, after tap 1, after tap 2.
 const GOLDEN: [u64; 3] = [
-    0x2c14_5c90_ae54_0889,
-    0x5a94_47a2_d94f_2ebb,
-    0xdc72_9fe2_09a4_e018,
+    0x25e2_dc4f_78b4_2ab1,
+    0x04bf_6ebe_9a15_d909,
+    0x436c_536c_1435_4b42,
 ];
 
 #[test]

@@ -356,15 +356,15 @@ impl Derived {
         let slots = n * self.capacity;
         StorageSize {
             // 5 state vectors (x, v, ω, F, torque) + 4 scratch (next x, v½, ω½, list reference
-            // positions), pair and floor histories, column scratch.
-            floats: 9 * 3 * n + History::FLOATS * (slots + n) + self.columns,
-            // slot counts, partners, floor flags; the plan (counts, partners, sources); both
-            // grids; the placement cell list (heads, links); the neighbour list (counts, entries).
+            // positions), pair and floor histories, the pair histories being written, column
+            // scratch.
+            floats: 9 * 3 * n + History::FLOATS * (2 * slots + n) + self.columns,
+            // slot counts, partners, floor flags; the partners being written; both grids; the
+            // placement cell list (heads, links); the neighbour list (counts, entries).
             words: n
                 + slots
                 + n
-                + n
-                + 2 * slots
+                + slots
                 + NeighbourGrid::words(&self.cells, n)
                 + NeighbourGrid::words(&self.measure_grid, n)
                 + self.cells.cells()

@@ -2,27 +2,29 @@
 //!
 //! A step from t_n to t_{n+1}:
 //! 1. half kick and drift into scratch: `v½ = v + ½ a Δt`, `x' = x + v½ Δt` (x and z wrapped);
-//! 2. *plan* the contacts at x': for each i, its surviving contacts (old slot order), then the
-//!    new ones (sorted by partner index), each pair at its lower index. A plan that needs more than
-//!    the capacity refuses the step: nothing of the state has changed yet;
-//! 3. commit x', then evaluate the forces in the fixed order (particle i, its planned contacts,
-//!    then its floor contact), updating each contact's history in place; the slip of a step is
-//!    `Δs = v_rel(t_{n+½}) Δt`, exactly the relative displacement of the contact points;
+//! 2. make sure the neighbour lists cover x' (rebuilt from the cell list when some sphere has
+//!    moved half a skin since they were built, or every step with a zero skin), and that no
+//!    sphere would need more contact slots than the capacity: otherwise the step is refused and
+//!    nothing of the state has changed yet (only scratch was written);
+//! 3. commit x', then evaluate the forces in the fixed order (particle i, its contacts by
+//!    ascending partner index, then its floor contact): each list entry that overlaps is a
+//!    contact, its history found in i's old slots (also by ascending partner) or fresh, and
+//!    written to the new slots; the slip of a step is `Δs = v_rel(t_{n+½}) Δt`, exactly the
+//!    relative displacement of the contact points;
 //! 4. second half kick `v = v½ + ½ a' Δt`, and the same for ω.
 //!
-//! New contacts come from per-particle Verlet lists (partners within d + skin, rebuilt from the
-//! cell list only when some sphere has moved half a skin), or with a zero skin from a half-shell
-//! sweep of the cell list rebuilt every step; sorting them makes both give the same bits.
+//! The lists hold, for each particle, its partners of higher index within d + skin, sorted; a
+//! pair touching now was within d + skin when they were built, so every contact is found. The
+//! contacts and their order (ascending partner) do not depend on when the lists were built, so
+//! neither does any result.
 //!
-//! Each pair's history is stored once, in the slots of its lower index. Every distance goes
-//! through one function ([`separation`]), so the plan and the force pass agree to the bit.
+//! Each pair's history is stored once, in the slots of its lower index, by ascending partner.
+//! Every touching decision goes through one predicate ([`overlap`] and its inlined twin in
+//! [`forces`]), so the capacity check and the force pass agree to the bit.
 
 use super::contact::{self, History};
 use crate::grid::NeighbourGrid;
 use crate::{Error, World};
-
-/// Marks a planned contact that is new (no slot to take the history from).
-pub(crate) const NEW: u32 = u32::MAX;
 
 /// Particle arrays: the state (x, v, ω, F, torque at t_n) and scratch for the step.
 #[derive(Debug)]
@@ -40,7 +42,8 @@ pub(crate) struct Bodies<'a> {
     pub half_w: &'a mut [[f64; 3]],
 }
 
-/// Contact history in fixed per-particle slots, and the plan of the step in progress.
+/// Contact history in fixed per-particle slots (by ascending partner), and the slots the step in
+/// progress writes (swapped in at its end).
 #[derive(Debug)]
 pub(crate) struct Contacts<'a> {
     pub capacity: usize,
@@ -51,9 +54,9 @@ pub(crate) struct Contacts<'a> {
     /// 1 while particle i touches the floor (its floor history is valid).
     pub floor_on: &'a mut [u32],
     pub floor: &'a mut [[f64; 7]],
-    pub plan_count: &'a mut [u32],
-    pub plan_partner: &'a mut [u32],
-    pub plan_from: &'a mut [u32],
+    /// Scratch: the partners and histories being written by the force pass.
+    pub next_partner: &'a mut [u32],
+    pub next_history: &'a mut [[f64; 7]],
 }
 
 /// The constants of the contact laws for one step.
@@ -97,15 +100,21 @@ pub(crate) fn separation(w: &World, a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
     ]
 }
 
-/// Overlap `d − |r_j − r_i|` if the spheres may touch, else −1 (the sqrt is skipped far away; the
-/// padding makes the cut-off exact).
+/// Squared-distance bracket of the touching test, slightly above d²: the root is taken only
+/// inside it (the padding makes the cut-off exact).
+#[inline]
+fn touch2(w: &World) -> f64 {
+    w.diameter * w.diameter * (1.0 + 1e-9)
+}
+
+/// Overlap `d − |r_j − r_i|` if the spheres may touch, else −1 (the sqrt is skipped far away).
+/// The same test as the force pass: a pair is a contact iff this is > 0.
 #[inline]
 pub(crate) fn overlap(w: &World, a: &[f64; 3], b: &[f64; 3]) -> f64 {
     let s = separation(w, a, b);
     let r2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
-    let d = w.diameter;
-    if r2 < d * d * (1.0 + 1e-9) {
-        d - libm::sqrt(r2)
+    if r2 < touch2(w) {
+        w.diameter - libm::sqrt(r2)
     } else {
         -1.0
     }
@@ -140,112 +149,6 @@ fn wrap_cell(i: u32, d: i32, n: u32, l: f64) -> (u32, f64) {
         (0, l)
     } else {
         (j as u32, 0.0)
-    }
-}
-
-/// What the half-shell sweep of [`plan`] needs to judge a candidate pair.
-struct Sweep<'p> {
-    w: &'p World,
-    pos: &'p [[f64; 3]],
-    /// Squared cut-off of the cheap test, slightly above d².
-    loose: f64,
-    fresh: bool,
-}
-
-impl Sweep<'_> {
-    /// Plans the pair (a, b) if it overlaps and is not a survivor. `sx`, `sz` shift b to the
-    /// image next to a. A loose cut-off comes first (shifted differences differ from
-    /// minimum-image ones by rounding only); the decision itself is always [`overlap`], the same
-    /// function as the force pass.
-    #[inline(always)]
-    fn consider(
-        &self,
-        c: &mut Contacts<'_>,
-        a: u32,
-        b: u32,
-        sx: f64,
-        sz: f64,
-    ) -> Result<(), Error> {
-        let (p, q) = (&self.pos[a as usize], &self.pos[b as usize]);
-        let (dx, dy, dz) = (q[0] + sx - p[0], q[1] - p[1], q[2] + sz - p[2]);
-        if dx * dx + dy * dy + dz * dz >= self.loose || overlap(self.w, p, q) <= 0.0 {
-            return Ok(());
-        }
-        let cap = c.capacity;
-        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        let base = lo as usize * cap;
-        let old = if self.fresh {
-            0
-        } else {
-            c.count[lo as usize] as usize
-        };
-        if c.partner[base..base + old].contains(&hi) {
-            return Ok(()); // a survivor, planned already
-        }
-        let k = c.plan_count[lo as usize] as usize;
-        if k == cap {
-            return Err(Error::Capacity);
-        }
-        c.plan_partner[base + k] = hi;
-        c.plan_from[base + k] = NEW;
-        c.plan_count[lo as usize] = k as u32 + 1;
-        Ok(())
-    }
-}
-
-/// Plans the contacts at positions `pos` (the grid built from them). With `fresh` every old
-/// contact is ignored (an import). Changes only the plan.
-///
-/// Survivors first, in slot order, for every particle; then a half-shell sweep over the cells
-/// appends each new pair to the plan of its lower index; finally the new ones are sorted.
-///
-/// # Errors
-/// [`Error::Capacity`] if a particle would need more than `capacity` contacts.
-pub(crate) fn plan(
-    w: &World,
-    pos: &[[f64; 3]],
-    grid: &NeighbourGrid<'_>,
-    c: &mut Contacts<'_>,
-    fresh: bool,
-) -> Result<(), Error> {
-    let cap = c.capacity;
-    for i in 0..pos.len() {
-        let base = i * cap;
-        let old = if fresh { 0 } else { c.count[i] as usize };
-        let mut k = 0usize;
-        let p = pos[i];
-        for s in 0..old {
-            let j = c.partner[base + s];
-            if overlap(w, &p, &pos[j as usize]) > 0.0 {
-                c.plan_partner[base + k] = j;
-                c.plan_from[base + k] = s as u32;
-                k += 1;
-            }
-        }
-        c.plan_count[i] = k as u32;
-    }
-    let loose = w.diameter * w.diameter * (1.0 + 1e-6);
-    let sweep = Sweep {
-        w,
-        pos,
-        loose,
-        fresh,
-    };
-    half_shell(w, grid, |a, b, sx, sz| sweep.consider(c, a, b, sx, sz))?;
-    order_new(c, pos.len());
-    Ok(())
-}
-
-/// Sorts each particle's new planned contacts by partner index, so the order of the contacts
-/// (hence of the force sums) never depends on how they were found.
-fn order_new(c: &mut Contacts<'_>, n: usize) {
-    let cap = c.capacity;
-    for i in 0..n {
-        let base = i * cap;
-        let k = c.plan_count[i] as usize;
-        let from = &c.plan_from[base..base + k];
-        let first_new = from.iter().position(|&f| f == NEW).unwrap_or(k);
-        c.plan_partner[base + first_new..base + k].sort_unstable();
     }
 }
 
@@ -300,6 +203,8 @@ pub(crate) struct Neighbours<'a> {
     pub list: &'a mut [u32],
     /// Positions at the last build.
     pub reference: &'a mut [[f64; 3]],
+    /// Longest list at the last build.
+    pub longest: usize,
     /// Whether the lists match the current bed (false after an import or a refused build).
     pub valid: bool,
 }
@@ -308,7 +213,7 @@ impl Neighbours<'_> {
     /// Whether some point of `pos` has moved skin/2 or more since the lists were built (a pair
     /// may then have closed in by a full skin). A small margin keeps rounding on the safe side.
     fn stale(&self, w: &World, pos: &[[f64; 3]]) -> bool {
-        if !self.valid {
+        if !self.valid || self.skin <= 0.0 {
             return true;
         }
         let limit = 0.25 * self.skin * self.skin * (1.0 - 1e-6);
@@ -350,51 +255,58 @@ impl Neighbours<'_> {
             count[lo as usize] = k as u32 + 1;
             Ok(())
         })?;
+        // Ascending partners: the force pass merges them with the (sorted) contact slots.
+        let mut longest = 0;
+        for (i, &k) in count.iter().enumerate() {
+            list[i * cap..i * cap + k as usize].sort_unstable();
+            longest = longest.max(k as usize);
+        }
+        self.longest = longest;
         self.reference.copy_from_slice(pos);
         self.valid = true;
         Ok(())
     }
-}
 
-/// [`plan`] from valid neighbour lists instead of a cell sweep: the same plan, bit for bit.
-fn plan_listed(
-    w: &World,
-    pos: &[[f64; 3]],
-    nb: &Neighbours<'_>,
-    c: &mut Contacts<'_>,
-) -> Result<(), Error> {
-    let cap = c.capacity;
-    for i in 0..pos.len() {
-        let base = i * cap;
-        let old = c.count[i] as usize;
-        let mut k = 0usize;
-        let p = pos[i];
-        for s in 0..old {
-            let j = c.partner[base + s];
-            if overlap(w, &p, &pos[j as usize]) > 0.0 {
-                c.plan_partner[base + k] = j;
-                c.plan_from[base + k] = s as u32;
-                k += 1;
-            }
-        }
-        let first_new = k;
-        let olds = &c.partner[base..base + old];
-        let entries = &nb.list[i * nb.capacity..i * nb.capacity + nb.count[i] as usize];
-        for &j in entries {
-            if overlap(w, &p, &pos[j as usize]) <= 0.0 || olds.contains(&j) {
-                continue;
-            }
-            if k == cap {
-                return Err(Error::Capacity);
-            }
-            c.plan_partner[base + k] = j;
-            c.plan_from[base + k] = NEW;
-            k += 1;
-        }
-        c.plan_partner[base + first_new..base + k].sort_unstable();
-        c.plan_count[i] = k as u32;
+    /// Partners of higher index than `i` within d + skin at the last build, ascending.
+    #[inline]
+    fn of(&self, i: usize) -> &[u32] {
+        &self.list[i * self.capacity..i * self.capacity + self.count[i] as usize]
     }
-    Ok(())
+
+    /// Brings the lists up to date with `pos` (rebuilt when stale, or always with a zero skin),
+    /// then checks that no particle has more contacts at `pos` than `slots`. Writes only
+    /// scratch (the lists and the grid).
+    ///
+    /// # Errors
+    /// [`Error::Capacity`] if a list or a particle's contacts would overflow.
+    fn cover(
+        &mut self,
+        w: &World,
+        pos: &[[f64; 3]],
+        grid: &mut NeighbourGrid<'_>,
+        slots: usize,
+    ) -> Result<(), Error> {
+        if self.stale(w, pos) {
+            grid.build(pos)?;
+            self.build(w, pos, grid)?;
+        }
+        // A list no longer than the slots cannot overflow them: count only the long ones.
+        if self.longest > slots {
+            for (i, p) in pos.iter().enumerate() {
+                let list = self.of(i);
+                if list.len() > slots
+                    && list
+                        .iter()
+                        .filter(|&&j| overlap(w, p, &pos[j as usize]) > 0.0)
+                        .count()
+                        > slots
+                {
+                    return Err(Error::Capacity);
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 #[inline]
@@ -418,8 +330,9 @@ fn tangent(v: &[f64; 3], n: &[f64; 3]) -> [f64; 3] {
     [v[0] - vn * n[0], v[1] - vn * n[1], v[2] - vn * n[2]]
 }
 
-/// Forces and torques at `pos` from the planned contacts, with the slip `v_rel · slip_dt` from
-/// the velocities `vel`, `omega`; updates and compacts the contact slots. Cannot fail.
+/// Forces and torques at `pos` from the contacts among the listed pairs (lists covering `pos`,
+/// slots checked by [`Neighbours::cover`]), with the slip `v_rel · slip_dt` from the velocities
+/// `vel`, `omega`; writes the new contact slots and swaps them in. Cannot fail.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn forces(
     law: &Law,
@@ -429,6 +342,7 @@ pub(crate) fn forces(
     force: &mut [[f64; 3]],
     torque: &mut [[f64; 3]],
     c: &mut Contacts<'_>,
+    nb: &Neighbours<'_>,
     floor: Floor,
     slip_dt: f64,
 ) {
@@ -436,32 +350,42 @@ pub(crate) fn forces(
     torque.fill([0.0; 3]);
     let w = &law.world;
     let r = w.radius();
+    let cut = touch2(w);
     let cap = c.capacity;
     for i in 0..pos.len() {
         let base = i * cap;
-        let planned = c.plan_count[i] as usize;
         // i's own sums are kept in registers over its contacts (every partner j > i, so no
-        // contact of this loop writes them): the same additions in the same order.
+        // contact of this loop writes them).
         let (pi, vi, oi) = (pos[i], vel[i], omega[i]);
         let (mut fi, mut ti) = (force[i], torque[i]);
         // i's slots, sliced once (one bounds check per particle, not per contact).
-        let plan_partner = &c.plan_partner[base..base + planned];
-        let plan_from = &c.plan_from[base..base + planned];
-        let history = &mut c.history[base..base + cap];
-        let partner = &mut c.partner[base..base + planned];
-        for k in 0..planned {
-            let j = plan_partner[k] as usize;
-            let from = plan_from[k];
-            // Survivors are planned in slot order, so `from ≥ k`: the copy never overwrites a
-            // history still to be read.
-            let mut h = if from == NEW {
-                History::FRESH
-            } else {
-                History::load(&history[from as usize])
-            };
+        let old = c.count[i] as usize;
+        let (old_partner, old_history) =
+            (&c.partner[base..base + old], &c.history[base..base + old]);
+        let next_partner = &mut c.next_partner[base..base + cap];
+        let next_history = &mut c.next_history[base..base + cap];
+        let (mut from, mut k) = (0usize, 0usize);
+        for &j in nb.of(i) {
+            let j = j as usize;
             let s = separation(w, &pi, &pos[j]);
-            let dist = libm::sqrt(dot(&s, &s));
+            let r2 = dot(&s, &s);
+            if r2 >= cut {
+                continue;
+            }
+            let dist = libm::sqrt(r2);
             let alpha = w.diameter - dist;
+            if alpha <= 0.0 {
+                continue;
+            }
+            // Both the list and the old slots ascend by partner: merge.
+            while from < old && (old_partner[from] as usize) < j {
+                from += 1;
+            }
+            let mut h = if from < old && old_partner[from] as usize == j {
+                History::load(&old_history[from])
+            } else {
+                History::FRESH
+            };
             let n = if dist > 0.0 {
                 let inv = 1.0 / dist;
                 [s[0] * inv, s[1] * inv, s[2] * inv]
@@ -504,12 +428,13 @@ pub(crate) fn forces(
                 ti[a] += tq[a];
                 tj[a] += tq[a];
             }
-            history[k] = h.store();
-            partner[k] = j as u32;
+            next_history[k] = h.store();
+            next_partner[k] = j as u32;
+            k += 1;
         }
         force[i] = fi;
         torque[i] = ti;
-        c.count[i] = planned as u32;
+        c.count[i] = k as u32;
 
         // The floor: a sphere of infinite mass and radius below i, n = −ŷ.
         let alpha = r - (pos[i][1] - floor.height);
@@ -546,6 +471,8 @@ pub(crate) fn forces(
             c.floor_on[i] = 0;
         }
     }
+    core::mem::swap(&mut c.partner, &mut c.next_partner);
+    core::mem::swap(&mut c.history, &mut c.next_history);
 }
 
 /// One velocity-Verlet step to the floor state `floor` at t_{n+1}.
@@ -581,19 +508,10 @@ pub(crate) fn step(
         ];
         b.half_v[i] = vh;
     }
-    if nb.skin > 0.0 {
-        if nb.stale(w, b.next) {
-            grid.build(b.next)?;
-            nb.build(w, b.next, grid)?;
-        }
-        plan_listed(w, b.next, nb, c)?;
-    } else {
-        grid.build(b.next)?;
-        plan(w, b.next, grid, c, false)?;
-    }
+    nb.cover(w, b.next, grid, c.capacity)?;
     core::mem::swap(&mut b.pos, &mut b.next);
     forces(
-        law, b.pos, b.half_v, b.half_w, b.force, b.torque, c, floor, dt,
+        law, b.pos, b.half_v, b.half_w, b.force, b.torque, c, nb, floor, dt,
     );
     for i in 0..b.pos.len() {
         let (v, f) = (&b.half_v[i], &b.force[i]);
@@ -623,9 +541,9 @@ pub(crate) fn import(
     floor: Floor,
     velocities: Option<Velocities<'_>>,
 ) -> Result<(), Error> {
-    grid.build(b.next)?;
-    plan(&law.world, b.next, grid, c, true)?;
     nb.valid = false;
+    nb.cover(&law.world, b.next, grid, c.capacity)?;
+    c.count.fill(0);
     core::mem::swap(&mut b.pos, &mut b.next);
     if let Some((vel, omega)) = velocities {
         b.vel.copy_from_slice(vel);
@@ -635,6 +553,8 @@ pub(crate) fn import(
         b.omega.fill([0.0; 3]);
     }
     c.floor_on.fill(0);
-    forces(law, b.pos, b.vel, b.omega, b.force, b.torque, c, floor, 0.0);
+    forces(
+        law, b.pos, b.vel, b.omega, b.force, b.torque, c, nb, floor, 0.0,
+    );
     Ok(())
 }

@@ -226,6 +226,10 @@ impl<'a> Dmd<'a> {
             .as_chunks_mut::<7>()
             .0;
         let floor = carve.floats(History::FLOATS * n).as_chunks_mut::<7>().0;
+        let next_history = carve
+            .floats(History::FLOATS * n * cap)
+            .as_chunks_mut::<7>()
+            .0;
         let columns = carve.floats(derived.columns);
         let count = carve.words(n);
         count.fill(0);
@@ -240,9 +244,8 @@ impl<'a> Dmd<'a> {
                 f
             },
             floor,
-            plan_count: carve.words(n),
-            plan_partner: carve.words(n * cap),
-            plan_from: carve.words(n * cap),
+            next_partner: carve.words(n * cap),
+            next_history,
         };
         let grid = NeighbourGrid::new(
             derived.cells,
@@ -260,6 +263,7 @@ impl<'a> Dmd<'a> {
             count: carve.words(n),
             list: carve.words(n * derived.neighbour_capacity),
             reference: carve.vectors(n),
+            longest: 0,
             valid: false,
         };
         Ok(Dmd {

@@ -308,6 +308,16 @@ impl Dmd<'_> {
                 c.history[i * cap + k] = core::array::from_fn(|m| float(&e[4..], m));
                 at += 1;
             }
+            // The force pass needs the slots by ascending partner (the order this engine
+            // writes; an older writer's order is sorted here).
+            for k in 1..count as usize {
+                let mut m = i * cap + k;
+                while m > i * cap && c.partner[m - 1] > c.partner[m] {
+                    c.partner.swap(m - 1, m);
+                    c.history.swap(m - 1, m);
+                    m -= 1;
+                }
+            }
             c.floor_on[i] = word(flags, i);
             if c.floor_on[i] == 1 {
                 let e = &floor_bytes[FLOOR * f..FLOOR * (f + 1)];
