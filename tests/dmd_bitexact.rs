@@ -76,9 +76,9 @@ fn config() -> DmdConfig {
 
 /// Digests after the pour, after tap 1, after tap 2.
 const GOLDEN: [u64; 3] = [
-    0x25e2_dc4f_78b4_2ab1,
-    0x04bf_6ebe_9a15_d909,
-    0x436c_536c_1435_4b42,
+    0x0a4a_a36b_c11e_032a,
+    0x811a_300c_95c7_d4e5,
+    0x22e5_3dec_255c_3819,
 ];
 
 #[test]

@@ -44,8 +44,8 @@ fn finish(sim: &mut Dmd<'_>) {
 /// two paper taps. A change of the hash means a change of the dynamics (or of the hash order).
 #[test]
 fn golden_state_hash() {
-    const HASH: u64 = 0x7444_32cf_8c87_b64b;
-    const V: [f64; 3] = [0.623_142_4, 0.621_526_4, 0.629_846_1];
+    const HASH: u64 = 0xbe05_c3f3_7194_0ead;
+    const V: [f64; 3] = [0.627_785_5, 0.629_514_1, 0.633_176_9];
     let config = DmdConfig {
         particles: 200,
         box_x: 5.0,

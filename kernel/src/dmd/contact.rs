@@ -145,50 +145,45 @@ pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu:
         return;
     }
     let limit = mu * normal;
-    let along = if tmag > 0.0 {
-        dot(ds, &axis)
-    } else {
+    if tmag == 0.0 {
+        // No force yet: the slip axis is the direction of Δs, all of Δs is along it, loading.
         let s2 = dot(ds, ds);
         if s2 == 0.0 {
             return;
         }
-        let s = libm::sqrt(s2);
-        let inv = 1.0 / s;
-        axis = [ds[0] * inv, ds[1] * inv, ds[2] * inv];
-        s
-    };
-    let across = [
-        ds[0] - along * axis[0],
-        ds[1] - along * axis[1],
-        ds[2] - along * axis[2],
-    ];
-    if along != 0.0 {
-        let dir = if along > 0.0 { 1.0 } else { -1.0 };
-        if dir != h.sign {
-            h.turning = tmag;
-            h.sign = dir;
+        if h.sign < 0.0 {
+            h.turning = 0.0;
+            h.sign = 1.0;
         }
-    }
-    let k = if along == 0.0 {
-        0.0
-    } else if h.sign > 0.0 {
-        stiffness(kt0, tmag - h.turning, limit - h.turning)
+        let k = stiffness(kt0, -h.turning, limit - h.turning);
+        *t = [k * ds[0], k * ds[1], k * ds[2]];
     } else {
-        stiffness(kt0, h.turning - tmag, limit + h.turning)
-    };
-    let mut scalar = tmag + k * along;
-    if scalar < 0.0 {
-        // Through zero while unloading: the same physical slip now loads along −axis.
-        axis = [-axis[0], -axis[1], -axis[2]];
-        scalar = -scalar;
-        h.turning = -h.turning;
-        h.sign = -h.sign;
+        // Along the axis (p/|p|) the law, across it K_T0: with `across = Δs − along·axis`,
+        // T = scalar·axis + K_T0·across = K_T0·Δs + (scalar − K_T0·along)·axis.
+        let along = dot(ds, &axis);
+        // Written as selects, not branches: the slip direction of a ringing bed is a coin toss.
+        let dir = 1.0f64.copysign(along);
+        let reversal = along != 0.0 && dir != h.sign;
+        h.turning = if reversal { tmag } else { h.turning };
+        h.sign = if reversal { dir } else { h.sign };
+        // Increasing slip (sign +1): (T − T*)/(μN − T*); decreasing (−1): (T* − T)/(μN + T*).
+        let sg = h.sign;
+        let k = stiffness(kt0, sg * (tmag - h.turning), limit - sg * h.turning);
+        let k = if along == 0.0 { 0.0 } else { k };
+        let scalar = tmag + k * along;
+        if scalar < 0.0 {
+            // Through zero while unloading: the same physical slip now loads along −axis
+            // (scalar·axis, hence T, is unchanged by the flip).
+            h.turning = -h.turning;
+            h.sign = -h.sign;
+        }
+        let c = scalar - kt0 * along;
+        *t = [
+            kt0 * ds[0] + c * axis[0],
+            kt0 * ds[1] + c * axis[1],
+            kt0 * ds[2] + c * axis[2],
+        ];
     }
-    *t = [
-        scalar * axis[0] + kt0 * across[0],
-        scalar * axis[1] + kt0 * across[1],
-        scalar * axis[2] + kt0 * across[2],
-    ];
     // Sliding: |T| ≤ μN, compared squared (the root only when the cap applies).
     let m2 = dot(t, t);
     if m2 > limit * limit {
@@ -198,41 +193,48 @@ pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu:
 }
 
 /// `K_T0 (1 − travelled/room)^(1/3)`, base clamped to [0, 1]; `room ≤ 0` is full sliding.
+/// Branch-free: the root is always taken (of 1 where the base is 0 or undefined) and the result
+/// selected.
 #[inline]
 fn stiffness(kt0: f64, travelled: f64, room: f64) -> f64 {
-    if room <= 0.0 {
-        return 0.0;
-    }
     let base = (1.0 - travelled / room).clamp(0.0, 1.0);
-    // cbrt(1) = 1 and cbrt(0) = 0 exactly: skip the root there (after a slip reversal the
-    // travelled distance is exactly 0).
-    if base == 1.0 {
-        kt0
-    } else if base == 0.0 {
-        0.0
+    let positive = base > 0.0 && room > 0.0;
+    let root = cube_root_of_normal(if positive { base } else { 1.0 });
+    if positive {
+        kt0 * root
     } else {
-        kt0 * cube_root(base)
+        0.0
     }
 }
 
-/// Cube root of a positive normal `x`, within 1 ulp of the correctly rounded one (2×10⁷ random
+/// Cube root of a positive `x`, within 1 ulp of the correctly rounded one (2×10⁷ random
 /// arguments over [2⁻⁵³, 1) and all exponents down to 2⁻⁵²: at most 1 ulp), in plain f64
 /// arithmetic: an exponent-bit guess of x^(−1/3) (≤ 3.5 % off), three Newton steps on it
 /// (multiplies only; error ≈ 2×10⁻¹⁰), then one Newton step on the root itself. ≈ 30 instructions
-/// against ≈ 135 for libm's correctly rounded `cbrt`; zero, subnormals, infinities and NaN go to
-/// libm (never the case for the stiffness base, which is 1 − q with q in (0, 1)).
+/// against ≈ 135 for libm's correctly rounded `cbrt`. Arguments outside [10⁻⁹⁰, 10⁹⁰] (zero,
+/// infinities and NaN included) go to libm; the stiffness base, 1 − q ≥ 2⁻⁵³, never does.
 #[inline]
 pub fn cube_root(x: f64) -> f64 {
-    if !(f64::MIN_POSITIVE..f64::INFINITY).contains(&x) {
+    if !(1e-90..1e90).contains(&x) {
         return libm::cbrt(x);
     }
+    cube_root_of_normal(x)
+}
+
+/// [`cube_root`] for `x` in [10⁻⁹⁰, 10⁹⁰] (no check: outside, r⁴ overflows or underflows).
+#[inline(always)]
+fn cube_root_of_normal(x: f64) -> f64 {
     const THIRD: f64 = 1.0 / 3.0;
+    const FOUR_THIRDS: f64 = 4.0 / 3.0;
     // The bits of x^(−1/3) are about a constant minus a third of the bits of x.
     let mut r = f64::from_bits(0x553e_f0ff_289d_d796 - x.to_bits() / 3);
+    // Newton for r^(−3) = x, r ← r (4 − x r³)/3, arranged for a short dependent chain.
+    let x3 = x * THIRD;
     for _ in 0..3 {
-        r = r * (4.0 - x * (r * r * r)) * THIRD;
+        let r2 = r * r;
+        r = FOUR_THIRDS * r - x3 * (r2 * r2);
     }
-    let y = x * r * r;
+    let y = (x * r) * r;
     y - (y - x / (y * y)) * THIRD
 }
 

@@ -94,10 +94,23 @@ pub struct Floor {
 #[inline]
 pub(crate) fn separation(w: &World, a: &[f64; 3], b: &[f64; 3]) -> [f64; 3] {
     [
-        World::min_image(b[0] - a[0], w.lx),
+        min_image(b[0] - a[0], w.lx),
         b[1] - a[1],
-        World::min_image(b[2] - a[2], w.lz),
+        min_image(b[2] - a[2], w.lz),
     ]
+}
+
+/// [`World::min_image`] (the same values) written as selects: whether a pair straddles the
+/// periodic boundary is unpredictable, and a mispredicted branch costs more than both sides.
+#[inline(always)]
+fn min_image(dx: f64, l: f64) -> f64 {
+    let h = 0.5 * l;
+    let up = if dx > h { dx - l } else { dx };
+    if dx < -h {
+        dx + l
+    } else {
+        up
+    }
 }
 
 /// Squared-distance bracket of the touching test, slightly above d²: the root is taken only
@@ -323,13 +336,6 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-/// Tangential part of `v` for the unit normal `n`.
-#[inline]
-fn tangent(v: &[f64; 3], n: &[f64; 3]) -> [f64; 3] {
-    let vn = dot(v, n);
-    [v[0] - vn * n[0], v[1] - vn * n[1], v[2] - vn * n[2]]
-}
-
 /// Forces and torques at `pos` from the contacts among the listed pairs (lists covering `pos`,
 /// slots checked by [`Neighbours::cover`]), with the slip `v_rel · slip_dt` from the velocities
 /// `vel`, `omega`; writes the new contact slots and swaps them in. Cannot fail.
@@ -400,18 +406,16 @@ pub(crate) fn forces(
                 let o = [oi[0] + oj[0], oi[1] + oj[1], oi[2] + oj[2]];
                 cross(&o, &n)
             };
-            let rel = [
-                vj[0] - vi[0] - r * spin[0],
-                vj[1] - vi[1] - r * spin[1],
-                vj[2] - vi[2] - r * spin[2],
+            let dv = [vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]];
+            let vn = dot(&dv, &n);
+            let normal = contact::damped(elastic, law.eta_pair, vn);
+            // The tangential part of v_rel = dv − R (ω_i + ω_j) × n: the spin term is already
+            // in the tangent plane, so only dv loses its normal part.
+            let ds = [
+                (dv[0] - vn * n[0] - r * spin[0]) * slip_dt,
+                (dv[1] - vn * n[1] - r * spin[1]) * slip_dt,
+                (dv[2] - vn * n[2] - r * spin[2]) * slip_dt,
             ];
-            let normal = contact::damped(
-                elastic,
-                law.eta_pair,
-                dot(&[vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]], &n),
-            );
-            let vt = tangent(&rel, &n);
-            let ds = [vt[0] * slip_dt, vt[1] * slip_dt, vt[2] * slip_dt];
             contact::tangential(&mut h, &n, &ds, normal, law.mu, law.kt0);
             let t = h.force;
             let f = [
