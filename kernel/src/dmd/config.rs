@@ -359,10 +359,12 @@ impl Derived {
             // positions), pair and floor histories, the pair histories being written, column
             // scratch.
             floats: 9 * 3 * n + History::FLOATS * (2 * slots + n) + self.columns,
-            // slot counts, partners, floor flags; the partners being written; both grids; the
-            // placement cell list (heads, links); the neighbour list (counts, entries).
-            words: n
+            // slot counts and starts, partners, floor flags; the starts and partners being
+            // written; both grids; the placement cell list (heads, links); the neighbour list
+            // (counts, entries).
+            words: 2 * n
                 + slots
+                + n
                 + n
                 + slots
                 + NeighbourGrid::words(&self.cells, n)

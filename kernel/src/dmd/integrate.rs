@@ -42,21 +42,35 @@ pub(crate) struct Bodies<'a> {
     pub half_w: &'a mut [[f64; 3]],
 }
 
-/// Contact history in fixed per-particle slots (by ascending partner), and the slots the step in
-/// progress writes (swapped in at its end).
+/// Contact history, packed: particle i's contacts are the slots `start[i] .. start[i] + count[i]`
+/// (by ascending partner; the particles' ranges follow each other in index order, so a step
+/// reads and writes them as one stream), at most `capacity` per particle. The step in progress
+/// writes a second set, swapped in at its end.
 #[derive(Debug)]
 pub(crate) struct Contacts<'a> {
     pub capacity: usize,
-    /// Contacts in use per particle (slots `i·capacity ..`).
+    /// Contacts in use per particle.
     pub count: &'a mut [u32],
+    /// First slot of each particle's contacts.
+    pub start: &'a mut [u32],
     pub partner: &'a mut [u32],
     pub history: &'a mut [[f64; 7]],
     /// 1 while particle i touches the floor (its floor history is valid).
     pub floor_on: &'a mut [u32],
     pub floor: &'a mut [[f64; 7]],
-    /// Scratch: the partners and histories being written by the force pass.
+    /// Scratch: the starts, partners and histories being written by the force pass.
+    pub next_start: &'a mut [u32],
     pub next_partner: &'a mut [u32],
     pub next_history: &'a mut [[f64; 7]],
+}
+
+impl Contacts<'_> {
+    /// The slots of particle i's pair contacts.
+    #[inline]
+    pub fn slots(&self, i: usize) -> core::ops::Range<usize> {
+        let s = self.start[i] as usize;
+        s..s + self.count[i] as usize
+    }
 }
 
 /// The constants of the contact laws for one step.
@@ -358,18 +372,21 @@ pub(crate) fn forces(
     let r = w.radius();
     let cut = touch2(w);
     let cap = c.capacity;
+    let mut at = 0usize;
     for i in 0..pos.len() {
-        let base = i * cap;
         // i's own sums are kept in registers over its contacts (every partner j > i, so no
         // contact of this loop writes them).
         let (pi, vi, oi) = (pos[i], vel[i], omega[i]);
         let (mut fi, mut ti) = (force[i], torque[i]);
         // i's slots, sliced once (one bounds check per particle, not per contact).
         let old = c.count[i] as usize;
+        let base = c.start[i] as usize;
         let (old_partner, old_history) =
             (&c.partner[base..base + old], &c.history[base..base + old]);
-        let next_partner = &mut c.next_partner[base..base + cap];
-        let next_history = &mut c.next_history[base..base + cap];
+        // The new slots follow the previous particle's: at ≤ i·capacity, so they fit.
+        c.next_start[i] = at as u32;
+        let next_partner = &mut c.next_partner[at..at + cap];
+        let next_history = &mut c.next_history[at..at + cap];
         let (mut from, mut k) = (0usize, 0usize);
         for &j in nb.of(i) {
             let j = j as usize;
@@ -439,6 +456,7 @@ pub(crate) fn forces(
         force[i] = fi;
         torque[i] = ti;
         c.count[i] = k as u32;
+        at += k;
 
         // The floor: a sphere of infinite mass and radius below i, n = −ŷ.
         let alpha = r - (pos[i][1] - floor.height);
@@ -475,6 +493,7 @@ pub(crate) fn forces(
             c.floor_on[i] = 0;
         }
     }
+    core::mem::swap(&mut c.start, &mut c.next_start);
     core::mem::swap(&mut c.partner, &mut c.next_partner);
     core::mem::swap(&mut c.history, &mut c.next_history);
 }

@@ -236,6 +236,11 @@ impl<'a> Dmd<'a> {
         let contacts = Contacts {
             capacity: cap,
             count,
+            start: {
+                let s = carve.words(n);
+                s.fill(0);
+                s
+            },
             partner: carve.words(n * cap),
             history,
             floor_on: {
@@ -244,6 +249,7 @@ impl<'a> Dmd<'a> {
                 f
             },
             floor,
+            next_start: carve.words(n),
             next_partner: carve.words(n * cap),
             next_history,
         };
@@ -392,11 +398,12 @@ impl<'a> Dmd<'a> {
     pub fn pair_history(&self, i: usize, j: usize) -> Option<History> {
         let (i, j) = if i < j { (i, j) } else { (j, i) };
         let c = &self.contacts;
-        let count = *c.count.get(i)? as usize;
-        let base = i * c.capacity;
-        (0..count)
-            .find(|&k| c.partner[base + k] as usize == j)
-            .map(|k| History::load(&c.history[base + k]))
+        if i >= c.count.len() {
+            return None;
+        }
+        c.slots(i)
+            .find(|&k| c.partner[k] as usize == j)
+            .map(|k| History::load(&c.history[k]))
     }
 
     /// History of the floor contact of `i`, if it touches the floor.
@@ -725,10 +732,9 @@ impl<'a> Dmd<'a> {
         let mut elastic = 0.0;
         let (mut pairs, mut bearing, mut max_overlap) = (0u32, 0u32, 0.0f64);
         for i in 0..n {
-            let base = i * c.capacity;
-            for k in 0..c.count[i] as usize {
-                let j = c.partner[base + k] as usize;
-                let h = History::load(&c.history[base + k]);
+            for k in c.slots(i) {
+                let j = c.partner[k] as usize;
+                let h = History::load(&c.history[k]);
                 let s = separation(w, &self.bodies.pos[i], &self.bodies.pos[j]);
                 let alpha = w.diameter - libm::sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
                 elastic += contact::normal_energy(d.k2, d.plastic, alpha, h.alpha_max)

@@ -302,17 +302,20 @@ impl Dmd<'_> {
         for i in 0..n {
             let count = word(counts, i);
             c.count[i] = count;
+            // Packed in index order, as the force pass writes them.
+            let first = at;
+            c.start[i] = first as u32;
             for k in 0..count as usize {
                 let e = &pair_bytes[PAIR * at..PAIR * (at + 1)];
-                c.partner[i * cap + k] = word(e, 0);
-                c.history[i * cap + k] = core::array::from_fn(|m| float(&e[4..], m));
+                c.partner[first + k] = word(e, 0);
+                c.history[first + k] = core::array::from_fn(|m| float(&e[4..], m));
                 at += 1;
             }
             // The force pass needs the slots by ascending partner (the order this engine
             // writes; an older writer's order is sorted here).
             for k in 1..count as usize {
-                let mut m = i * cap + k;
-                while m > i * cap && c.partner[m - 1] > c.partner[m] {
+                let mut m = first + k;
+                while m > first && c.partner[m - 1] > c.partner[m] {
                     c.partner.swap(m - 1, m);
                     c.history.swap(m - 1, m);
                     m -= 1;
@@ -386,8 +389,7 @@ impl Dmd<'_> {
             s.u32(f);
         }
         for i in 0..b.pos.len() {
-            let base = i * c.capacity;
-            for k in base..base + c.count[i] as usize {
+            for k in c.slots(i) {
                 s.u32(c.partner[k]);
                 for &x in &c.history[k] {
                     s.f64(x);
@@ -653,9 +655,10 @@ mod tests {
         f(&mut dmd);
     }
 
-    fn first_pair(d: &Dmd<'_>) -> usize {
+    /// The particle with the first pair contact, and that contact's slot.
+    fn first_pair(d: &Dmd<'_>) -> (usize, usize) {
         let i = d.contacts.count.iter().position(|&c| c > 0).unwrap();
-        i * d.contacts.capacity
+        (i, d.contacts.slots(i).start)
     }
 
     fn first_floor(d: &Dmd<'_>) -> usize {
@@ -693,23 +696,23 @@ mod tests {
             ("force", |d| d.bodies.force[3][0] += 1e-12),
             ("torque", |d| d.bodies.torque[3][2] += 1e-12),
             ("count", |d| {
-                let i = first_pair(d) / d.contacts.capacity;
+                let (i, _) = first_pair(d);
                 d.contacts.count[i] -= 1;
             }),
             ("partner", |d| {
-                let k = first_pair(d);
+                let (_, k) = first_pair(d);
                 d.contacts.partner[k] += 1;
             }),
             ("alpha_max", |d| {
-                let k = first_pair(d);
+                let (_, k) = first_pair(d);
                 d.contacts.history[k][0] += 1e-12;
             }),
             ("tangential", |d| {
-                let k = first_pair(d);
+                let (_, k) = first_pair(d);
                 d.contacts.history[k][2] += 1e-12;
             }),
             ("sign", |d| {
-                let k = first_pair(d);
+                let (_, k) = first_pair(d);
                 d.contacts.history[k][6] = -d.contacts.history[k][6];
             }),
             ("floor flag", |d| {
@@ -751,13 +754,10 @@ mod tests {
             d.bodies.half_v[3] = [9.0; 3];
             d.neighbours.valid = false;
             d.columns.fill(7.0);
-            let i = d
-                .contacts
-                .count
-                .iter()
-                .position(|&c| (c as usize) < d.contacts.capacity);
-            let i = i.unwrap();
-            let unused = i * d.contacts.capacity + d.contacts.count[i] as usize;
+            // Slots past the last particle's contacts are unused.
+            let n = d.contacts.count.len();
+            let unused = d.contacts.slots(n - 1).end;
+            assert!(unused < d.contacts.partner.len());
             d.contacts.partner[unused] = 12345;
             d.contacts.history[unused] = [5.0; 7];
             let off = d.contacts.floor_on.iter().position(|&f| f == 0).unwrap();
