@@ -355,10 +355,10 @@ impl Derived {
     pub(crate) fn storage(&self, n: usize) -> StorageSize {
         let slots = n * self.capacity;
         StorageSize {
-            // 5 state vectors (x, v, ω, F, torque) + 4 scratch (next x, v½, ω½, list reference
-            // positions), pair and floor histories, the pair histories being written, column
-            // scratch.
-            floats: 9 * 3 * n + History::FLOATS * (2 * slots + n) + self.columns,
+            // 5 state vectors (x, v, ω, F, torque) + 6 scratch (next x, v½ and ω½, force and
+            // torque sums, list reference positions), pair and floor histories, the pair
+            // histories being written, column scratch.
+            floats: 11 * 3 * n + History::FLOATS * (2 * slots + n) + self.columns,
             // slot counts and starts, partners, floor flags; the starts and partners being
             // written; both grids; the placement cell list (heads, links); the neighbour list
             // (counts, entries).

@@ -36,10 +36,12 @@ pub(crate) struct Bodies<'a> {
     pub torque: &'a mut [[f64; 3]],
     /// Scratch: the drifted positions, or positions being imported.
     pub next: &'a mut [[f64; 3]],
-    /// Scratch: half-step velocities.
-    pub half_v: &'a mut [[f64; 3]],
-    /// Scratch: half-step angular velocities.
-    pub half_w: &'a mut [[f64; 3]],
+    /// Scratch: the velocities the force pass reads, v then ω (half-step ones in a step):
+    /// interleaved, so a partner's are one cache line, not two.
+    pub half: &'a mut [[f64; 6]],
+    /// Scratch: the force pass's sums, force then torque (interleaved likewise), copied to
+    /// `force` and `torque` after it.
+    pub sums: &'a mut [[f64; 6]],
 }
 
 /// Contact history, packed: particle i's contacts are the slots `start[i] .. start[i] + count[i]`
@@ -357,17 +359,14 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 pub(crate) fn forces(
     law: &Law,
     pos: &[[f64; 3]],
-    vel: &[[f64; 3]],
-    omega: &[[f64; 3]],
-    force: &mut [[f64; 3]],
-    torque: &mut [[f64; 3]],
+    half: &[[f64; 6]],
+    sums: &mut [[f64; 6]],
     c: &mut Contacts<'_>,
     nb: &Neighbours<'_>,
     floor: Floor,
     slip_dt: f64,
 ) {
-    force.fill([0.0; 3]);
-    torque.fill([0.0; 3]);
+    sums.fill([0.0; 6]);
     let w = &law.world;
     let r = w.radius();
     let cut = touch2(w);
@@ -376,8 +375,10 @@ pub(crate) fn forces(
     for i in 0..pos.len() {
         // i's own sums are kept in registers over its contacts (every partner j > i, so no
         // contact of this loop writes them).
-        let (pi, vi, oi) = (pos[i], vel[i], omega[i]);
-        let (mut fi, mut ti) = (force[i], torque[i]);
+        let (pi, hi) = (pos[i], half[i]);
+        let (vi, oi) = ([hi[0], hi[1], hi[2]], [hi[3], hi[4], hi[5]]);
+        let si = sums[i];
+        let (mut fi, mut ti) = ([si[0], si[1], si[2]], [si[3], si[4], si[5]]);
         // i's slots, sliced once (one bounds check per particle, not per contact).
         let old = c.count[i] as usize;
         let base = c.start[i] as usize;
@@ -417,10 +418,10 @@ pub(crate) fn forces(
             };
             let elastic =
                 contact::normal_force(law.k1, law.k2, law.plastic, alpha, &mut h.alpha_max);
-            let vj = &vel[j];
+            let hj = &half[j];
+            let vj = [hj[0], hj[1], hj[2]];
             let spin = {
-                let oj = &omega[j];
-                let o = [oi[0] + oj[0], oi[1] + oj[1], oi[2] + oj[2]];
+                let o = [oi[0] + hj[3], oi[1] + hj[4], oi[2] + hj[5]];
                 cross(&o, &n)
             };
             let dv = [vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]];
@@ -442,19 +443,17 @@ pub(crate) fn forces(
             ];
             let rn = [r * n[0], r * n[1], r * n[2]];
             let tq = cross(&rn, &t);
-            let (fj, tj) = (&mut force[j], &mut torque[j]);
+            let sj = &mut sums[j];
             for a in 0..3 {
                 fi[a] += f[a];
-                fj[a] -= f[a];
+                sj[a] -= f[a];
                 ti[a] += tq[a];
-                tj[a] += tq[a];
+                sj[3 + a] += tq[a];
             }
             next_history[k] = h.store();
             next_partner[k] = j as u32;
             k += 1;
         }
-        force[i] = fi;
-        torque[i] = ti;
         c.count[i] = k as u32;
         at += k;
 
@@ -469,8 +468,7 @@ pub(crate) fn forces(
             let n = [0.0, -1.0, 0.0];
             let elastic =
                 contact::normal_force(law.k1, law.k2, law.plastic, alpha, &mut h.alpha_max);
-            let vi = &vel[i];
-            let spin = cross(&omega[i], &n);
+            let spin = cross(&oi, &n);
             let rel = [
                 -vi[0] - r * spin[0],
                 floor.velocity - vi[1] - r * spin[1],
@@ -481,17 +479,18 @@ pub(crate) fn forces(
             contact::tangential(&mut h, &n, &ds, normal, law.mu_floor, law.kt0);
             let t = h.force;
             let tq = cross(&[0.0, -r, 0.0], &t);
-            force[i][0] += t[0];
-            force[i][1] += t[1] + normal;
-            force[i][2] += t[2];
+            fi[0] += t[0];
+            fi[1] += t[1] + normal;
+            fi[2] += t[2];
             for a in 0..3 {
-                torque[i][a] += tq[a];
+                ti[a] += tq[a];
             }
             c.floor[i] = h.store();
             c.floor_on[i] = 1;
         } else {
             c.floor_on[i] = 0;
         }
+        sums[i] = [fi[0], fi[1], fi[2], ti[0], ti[1], ti[2]];
     }
     core::mem::swap(&mut c.start, &mut c.next_start);
     core::mem::swap(&mut c.partner, &mut c.next_partner);
@@ -522,25 +521,25 @@ pub(crate) fn step(
         let (v, f) = (&b.vel[i], &b.force[i]);
         let vh = [v[0] + f[0] * hm, v[1] + f[1] * hm - hg, v[2] + f[2] * hm];
         let (o, t) = (&b.omega[i], &b.torque[i]);
-        b.half_w[i] = [o[0] + t[0] * hi, o[1] + t[1] * hi, o[2] + t[2] * hi];
+        let wh = [o[0] + t[0] * hi, o[1] + t[1] * hi, o[2] + t[2] * hi];
         let p = &b.pos[i];
         b.next[i] = [
             World::wrap(p[0] + vh[0] * dt, w.lx),
             p[1] + vh[1] * dt,
             World::wrap(p[2] + vh[2] * dt, w.lz),
         ];
-        b.half_v[i] = vh;
+        b.half[i] = [vh[0], vh[1], vh[2], wh[0], wh[1], wh[2]];
     }
     nb.cover(w, b.next, grid, c.capacity)?;
     core::mem::swap(&mut b.pos, &mut b.next);
-    forces(
-        law, b.pos, b.half_v, b.half_w, b.force, b.torque, c, nb, floor, dt,
-    );
+    forces(law, b.pos, b.half, b.sums, c, nb, floor, dt);
     for i in 0..b.pos.len() {
-        let (v, f) = (&b.half_v[i], &b.force[i]);
-        b.vel[i] = [v[0] + f[0] * hm, v[1] + f[1] * hm - hg, v[2] + f[2] * hm];
-        let (o, t) = (&b.half_w[i], &b.torque[i]);
-        b.omega[i] = [o[0] + t[0] * hi, o[1] + t[1] * hi, o[2] + t[2] * hi];
+        let (u, s) = (&b.half[i], &b.sums[i]);
+        let (f, t) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
+        b.vel[i] = [u[0] + f[0] * hm, u[1] + f[1] * hm - hg, u[2] + f[2] * hm];
+        b.omega[i] = [u[3] + t[0] * hi, u[4] + t[1] * hi, u[5] + t[2] * hi];
+        b.force[i] = f;
+        b.torque[i] = t;
     }
     Ok(())
 }
@@ -576,8 +575,18 @@ pub(crate) fn import(
         b.omega.fill([0.0; 3]);
     }
     c.floor_on.fill(0);
-    forces(
-        law, b.pos, b.vel, b.omega, b.force, b.torque, c, nb, floor, 0.0,
-    );
+    for ((u, v), o) in b.half.iter_mut().zip(b.vel.iter()).zip(b.omega.iter()) {
+        *u = [v[0], v[1], v[2], o[0], o[1], o[2]];
+    }
+    forces(law, b.pos, b.half, b.sums, c, nb, floor, 0.0);
+    for ((s, f), t) in b
+        .sums
+        .iter()
+        .zip(b.force.iter_mut())
+        .zip(b.torque.iter_mut())
+    {
+        *f = [s[0], s[1], s[2]];
+        *t = [s[3], s[4], s[5]];
+    }
     Ok(())
 }

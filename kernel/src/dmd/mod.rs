@@ -218,8 +218,16 @@ impl<'a> Dmd<'a> {
             force: vector(),
             torque: vector(),
             next: vector(),
-            half_v: vector(),
-            half_w: vector(),
+            half: {
+                let v = carve.floats(6 * n).as_chunks_mut::<6>().0;
+                v.fill([0.0; 6]);
+                v
+            },
+            sums: {
+                let v = carve.floats(6 * n).as_chunks_mut::<6>().0;
+                v.fill([0.0; 6]);
+                v
+            },
         };
         let history = carve
             .floats(History::FLOATS * n * cap)

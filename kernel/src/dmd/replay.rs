@@ -751,7 +751,8 @@ mod tests {
             d.config.seed ^= 1;
             d.config.stream ^= 1;
             d.bodies.next[3] = [9.0; 3];
-            d.bodies.half_v[3] = [9.0; 3];
+            d.bodies.half[3] = [9.0; 6];
+            d.bodies.sums[3] = [9.0; 6];
             d.neighbours.valid = false;
             d.columns.fill(7.0);
             // Slots past the last particle's contacts are unused.
