@@ -76,9 +76,9 @@ fn config() -> DmdConfig {
 
 /// Digests after the pour, after tap 1, after tap 2.
 const GOLDEN: [u64; 3] = [
-    0x0a4a_a36b_c11e_032a,
-    0x811a_300c_95c7_d4e5,
-    0x22e5_3dec_255c_3819,
+    0xaac1_4d91_78b7_0dbc,
+    0x37be_0b8f_0f6a_4de4,
+    0x7a2a_58cf_2bae_af97,
 ];
 
 #[test]

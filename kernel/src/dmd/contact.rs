@@ -164,12 +164,22 @@ pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu:
         // Written as selects, not branches: the slip direction of a ringing bed is a coin toss.
         let dir = 1.0f64.copysign(along);
         let reversal = along != 0.0 && dir != h.sign;
+        // Increasing slip (sign +1): (T − T*)/(μN − T*); decreasing (−1): (T* − T)/(μN + T*).
+        // Without a reversal this needs only the old sign and turning point, not `along`, so
+        // the root runs alongside the projection onto the axis; after a reversal T* = |T|, the
+        // base is exactly 1 and K_T = K_T0 (0 if there is no room, μN − sign·|T| ≤ 0).
+        let sg = h.sign;
+        let same = stiffness(kt0, sg * (tmag - h.turning), limit - sg * h.turning);
+        let reversed = if limit - dir * tmag > 0.0 { kt0 } else { 0.0 };
         h.turning = if reversal { tmag } else { h.turning };
         h.sign = if reversal { dir } else { h.sign };
-        // Increasing slip (sign +1): (T − T*)/(μN − T*); decreasing (−1): (T* − T)/(μN + T*).
-        let sg = h.sign;
-        let k = stiffness(kt0, sg * (tmag - h.turning), limit - sg * h.turning);
-        let k = if along == 0.0 { 0.0 } else { k };
+        let k = if along == 0.0 {
+            0.0
+        } else if reversal {
+            reversed
+        } else {
+            same
+        };
         let scalar = tmag + k * along;
         if scalar < 0.0 {
             // Through zero while unloading: the same physical slip now loads along −axis
@@ -198,7 +208,7 @@ pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu:
 #[inline]
 fn stiffness(kt0: f64, travelled: f64, room: f64) -> f64 {
     let base = (1.0 - travelled / room).clamp(0.0, 1.0);
-    let positive = base > 0.0 && room > 0.0;
+    let positive = (base > 0.0) & (room > 0.0);
     let root = cube_root_of_normal(if positive { base } else { 1.0 });
     if positive {
         kt0 * root
@@ -210,7 +220,8 @@ fn stiffness(kt0: f64, travelled: f64, room: f64) -> f64 {
 /// Cube root of a positive `x`, within 1 ulp of the correctly rounded one (2×10⁷ random
 /// arguments over [2⁻⁵³, 1) and all exponents down to 2⁻⁵²: at most 1 ulp), in plain f64
 /// arithmetic: an exponent-bit guess of x^(−1/3) (≤ 3.5 % off), three Newton steps on it
-/// (multiplies only; error ≈ 2×10⁻¹⁰), then one Newton step on the root itself. ≈ 30 instructions
+/// (multiplies only; error ≈ 2×10⁻¹⁰), then one Newton step on the root itself (with 1/x
+/// computed at the start, so no division on the dependent chain). ≈ 30 instructions
 /// against ≈ 135 for libm's correctly rounded `cbrt`. Arguments outside [10⁻⁹⁰, 10⁹⁰] (zero,
 /// infinities and NaN included) go to libm; the stiffness base, 1 − q ≥ 2⁻⁵³, never does.
 #[inline]
@@ -226,6 +237,8 @@ pub fn cube_root(x: f64) -> f64 {
 fn cube_root_of_normal(x: f64) -> f64 {
     const THIRD: f64 = 1.0 / 3.0;
     const FOUR_THIRDS: f64 = 4.0 / 3.0;
+    // 1/x for the last step, off the dependent chain.
+    let inv = 1.0 / x;
     // The bits of x^(−1/3) are about a constant minus a third of the bits of x.
     let mut r = f64::from_bits(0x553e_f0ff_289d_d796 - x.to_bits() / 3);
     // Newton for r^(−3) = x, r ← r (4 − x r³)/3, arranged for a short dependent chain.
@@ -234,8 +247,10 @@ fn cube_root_of_normal(x: f64) -> f64 {
         let r2 = r * r;
         r = FOUR_THIRDS * r - x3 * (r2 * r2);
     }
+    // One Newton step on y³ = x: y ← y (1 + (1 − y³/x)/3).
     let y = (x * r) * r;
-    y - (y - x / (y * y)) * THIRD
+    let t = (y * y) * (y * inv);
+    y + y * ((1.0 - t) * THIRD)
 }
 
 /// Elastic energy of the tangential spring, `|T|²/(2 K_T0)` (J): exact for the linear part of the
