@@ -76,9 +76,9 @@ fn config() -> DmdConfig {
 
 /// Digests after the pour, after tap 1, after tap 2.
 const GOLDEN: [u64; 3] = [
-    0xaac1_4d91_78b7_0dbc,
-    0x37be_0b8f_0f6a_4de4,
-    0x7a2a_58cf_2bae_af97,
+    0xaa5d_835a_a513_8939,
+    0x7b72_5d28_3787_7fc0,
+    0x8419_1b93_c8c2_05a1,
 ];
 
 #[test]

@@ -44,8 +44,8 @@ fn finish(sim: &mut Dmd<'_>) {
 /// two paper taps. A change of the hash means a change of the dynamics (or of the hash order).
 #[test]
 fn golden_state_hash() {
-    const HASH: u64 = 0x3808_6ee0_ea49_70bf;
-    const V: [f64; 3] = [0.615_068_9, 0.624_962_1, 0.632_237_3];
+    const HASH: u64 = 0x3945_6ada_fd82_9cb9;
+    const V: [f64; 3] = [0.626_270_8, 0.632_222_5, 0.635_944_3];
     let config = DmdConfig {
         particles: 200,
         box_x: 5.0,

@@ -217,40 +217,76 @@ fn stiffness(kt0: f64, travelled: f64, room: f64) -> f64 {
     }
 }
 
-/// Cube root of a positive `x`, within 1 ulp of the correctly rounded one (2×10⁷ random
-/// arguments over [2⁻⁵³, 1) and all exponents down to 2⁻⁵²: at most 1 ulp), in plain f64
-/// arithmetic: an exponent-bit guess of x^(−1/3) (≤ 3.5 % off), three Newton steps on it
-/// (multiplies only; error ≈ 2×10⁻¹⁰), then one Newton step on the root itself (with 1/x
-/// computed at the start, so no division on the dependent chain). ≈ 30 instructions
-/// against ≈ 135 for libm's correctly rounded `cbrt`. Arguments outside [10⁻⁹⁰, 10⁹⁰] (zero,
-/// infinities and NaN included) go to libm; the stiffness base, 1 − q ≥ 2⁻⁵³, never does.
+/// Cube root of a positive `x`, within 3 ulp of the correctly rounded one (2×10⁷ random
+/// arguments over [2⁻⁵³, 1) and all exponents down to 2⁻⁵²; the unit test checks 2×10⁵ of them),
+/// in plain f64 arithmetic with a short dependent chain: x = 2^(3q + r) m, a table of 3 × 128
+/// cells over 2^r m ∈ [1, 8) gives a cell centre c with 1/c and c^(1/3), and
+/// (1 + t)^(1/3), t = 2^r m/c − 1 (|t| ≤ 2⁻⁸), is its binomial series to t⁶ (remainder below
+/// 2⁻⁵⁸). ≈ 30 instructions and ≈ 40 cycles of latency against ≈ 135 instructions for libm's
+/// correctly rounded `cbrt`. Zero, subnormals, infinities and NaN go to libm (never the case
+/// for the stiffness base, 1 − q ≥ 2⁻⁵³).
 #[inline]
 pub fn cube_root(x: f64) -> f64 {
-    if !(1e-90..1e90).contains(&x) {
+    if !(f64::MIN_POSITIVE..f64::INFINITY).contains(&x) {
         return libm::cbrt(x);
     }
     cube_root_of_normal(x)
 }
 
-/// [`cube_root`] for `x` in [10⁻⁹⁰, 10⁹⁰] (no check: outside, r⁴ overflows or underflows).
+/// Cells per factor of 2 of the cube-root table.
+const CELLS: usize = 128;
+
+/// For r = 0, 1, 2 and cell k, the centre c = 2^r (1 + (k + ½)/128): `[1/c, c^(1/3)]`.
+static CUBE_ROOT_TABLE: [[f64; 2]; 3 * CELLS] = cube_root_table();
+
+/// Builds [`CUBE_ROOT_TABLE`] at compile time (Newton on y³ = c, converged).
+const fn cube_root_table() -> [[f64; 2]; 3 * CELLS] {
+    let mut t = [[0.0; 2]; 3 * CELLS];
+    let mut r = 0;
+    while r < 3 {
+        let mut k = 0;
+        while k < CELLS {
+            let c = (1u32 << r) as f64 * (1.0 + (k as f64 + 0.5) / CELLS as f64);
+            let mut y = 1.5;
+            let mut i = 0;
+            while i < 40 {
+                y -= (y * y * y - c) / (3.0 * y * y);
+                i += 1;
+            }
+            t[r * CELLS + k] = [1.0 / c, y];
+            k += 1;
+        }
+        r += 1;
+    }
+    t
+}
+
+/// [`cube_root`] for a positive normal finite `x` (no check).
 #[inline(always)]
 fn cube_root_of_normal(x: f64) -> f64 {
-    const THIRD: f64 = 1.0 / 3.0;
-    const FOUR_THIRDS: f64 = 4.0 / 3.0;
-    // 1/x for the last step, off the dependent chain.
-    let inv = 1.0 / x;
-    // The bits of x^(−1/3) are about a constant minus a third of the bits of x.
-    let mut r = f64::from_bits(0x553e_f0ff_289d_d796 - x.to_bits() / 3);
-    // Newton for r^(−3) = x, r ← r (4 − x r³)/3, arranged for a short dependent chain.
-    let x3 = x * THIRD;
-    for _ in 0..3 {
-        let r2 = r * r;
-        r = FOUR_THIRDS * r - x3 * (r2 * r2);
-    }
-    // One Newton step on y³ = x: y ← y (1 + (1 − y³/x)/3).
-    let y = (x * r) * r;
-    let t = (y * y) * (y * inv);
-    y + y * ((1.0 - t) * THIRD)
+    // Binomial coefficients of (1 + t)^(1/3).
+    const C1: f64 = 1.0 / 3.0;
+    const C2: f64 = -1.0 / 9.0;
+    const C3: f64 = 5.0 / 81.0;
+    const C4: f64 = -10.0 / 243.0;
+    const C5: f64 = 22.0 / 729.0;
+    const C6: f64 = -154.0 / 6561.0;
+    let bits = x.to_bits();
+    // Biased exponent E = 3q + r, so x = 2^(3 (q − 341) + r) m.
+    let biased = bits >> 52;
+    let q = biased / 3;
+    let r = biased - 3 * q;
+    let mantissa = bits & ((1 << 52) - 1);
+    let u = f64::from_bits(mantissa | ((1023 + r) << 52));
+    let [inv_c, root_c] = CUBE_ROOT_TABLE[r as usize * CELLS + (mantissa >> 45) as usize];
+    let t = u * inv_c - 1.0;
+    // Estrin's scheme, small terms first.
+    let t2 = t * t;
+    let t4 = t2 * t2;
+    let small = t2 * (C2 + t * C3) + t4 * ((C4 + t * C5) + t2 * C6);
+    let series = 1.0 + (t * C1 + small);
+    let scale = f64::from_bits((q + 1023 - 341) << 52);
+    (root_c * scale) * series
 }
 
 /// Elastic energy of the tangential spring, `|T|²/(2 K_T0)` (J): exact for the linear part of the
@@ -288,7 +324,7 @@ mod tests {
     }
 
     #[test]
-    fn cube_root_is_within_one_ulp_of_libm() {
+    fn cube_root_is_within_three_ulp_of_libm() {
         // 10⁵ arguments uniform in (0, 1) and 10⁵ with uniform random bits over [2⁻⁵², 1),
         // against libm's correctly rounded cbrt; exact at the powers of 8.
         let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
@@ -304,7 +340,7 @@ mod tests {
             };
             worst = worst.max(ulps(cube_root(x), libm::cbrt(x)));
         }
-        assert!(worst <= 1, "{worst} ulp");
+        assert!(worst <= 3, "{worst} ulp");
         for e in -300..300 {
             let x = libm::exp2(f64::from(3 * e));
             assert_eq!(cube_root(x), libm::exp2(f64::from(e)), "8^{e}");
