@@ -133,7 +133,8 @@ pub struct DmdConfig {
     pub contact_capacity: u32,
     /// Verlet skin, in d, in [0, 1]. With a skin > 0 each sphere keeps a list of the partners
     /// within d + skin, rebuilt only once some sphere has moved skin/2; 0 = search the cells every
-    /// step. Results do not depend on it (new contacts are ordered by partner index). Default 0.1.
+    /// step. Results do not depend on it (each particle's contacts are taken by ascending partner
+    /// index). Default 0.1.
     pub skin: f64,
     /// Neighbour-list entries per particle (partners of higher index within d + skin), 1..=1024.
     /// Default 32. A rebuild that needs more is refused with [`Error::Capacity`].

@@ -9,8 +9,9 @@
 //! falls on a fixed step count and the floor is evaluated at step times, so slicing a run into
 //! any budgets gives the same bits.
 //!
-//! Contact history lives in fixed per-particle slots of the host-lent storage: each pair once, in
-//! the slots of its lower index (partner, α_max, T, T*, N_old, slip sign), and one floor contact
+//! Contact history lives in the host-lent storage: each pair once, with its lower index (partner,
+//! α_max, T, T*, N_old, slip sign; packed in particle order, at most
+//! [`DmdConfig::contact_capacity`] per particle), and one floor contact
 //! per particle. A step that would need more slots than [`DmdConfig::contact_capacity`] is refused
 //! with [`Error::Capacity`] and leaves the simulation exactly as before it.
 
