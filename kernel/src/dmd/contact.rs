@@ -209,28 +209,12 @@ pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu:
 fn stiffness(kt0: f64, travelled: f64, room: f64) -> f64 {
     let base = (1.0 - travelled / room).clamp(0.0, 1.0);
     let positive = (base > 0.0) & (room > 0.0);
-    let root = cube_root_of_normal(if positive { base } else { 1.0 });
+    let root = cube_root(if positive { base } else { 1.0 });
     if positive {
         kt0 * root
     } else {
         0.0
     }
-}
-
-/// Cube root of a positive `x`, within 3 ulp of the correctly rounded one (2×10⁷ random
-/// arguments over [2⁻⁵³, 1) and all exponents down to 2⁻⁵²; the unit test checks 2×10⁵ of them),
-/// in plain f64 arithmetic with a short dependent chain: x = 2^(3q + r) m, a table of 3 × 128
-/// cells over 2^r m ∈ [1, 8) gives a cell centre c with 1/c and c^(1/3), and
-/// (1 + t)^(1/3), t = 2^r m/c − 1 (|t| ≤ 2⁻⁸), is its binomial series to t⁶ (remainder below
-/// 2⁻⁵⁸). ≈ 30 instructions and ≈ 40 cycles of latency against ≈ 135 instructions for libm's
-/// correctly rounded `cbrt`. Zero, subnormals, infinities and NaN go to libm (never the case
-/// for the stiffness base, 1 − q ≥ 2⁻⁵³).
-#[inline]
-pub fn cube_root(x: f64) -> f64 {
-    if !(f64::MIN_POSITIVE..f64::INFINITY).contains(&x) {
-        return libm::cbrt(x);
-    }
-    cube_root_of_normal(x)
 }
 
 /// Cells per factor of 2 of the cube-root table.
@@ -261,9 +245,16 @@ const fn cube_root_table() -> [[f64; 2]; 3 * CELLS] {
     t
 }
 
-/// [`cube_root`] for a positive normal finite `x` (no check).
+/// Cube root of a positive `x`, within 3 ulp of the correctly rounded one (2×10⁷ random
+/// arguments over [2⁻⁵³, 1) and all exponents down to 2⁻⁵²; the unit test checks 2×10⁵ of them),
+/// in plain f64 arithmetic with a short dependent chain: x = 2^(3q + r) m, a table of 3 × 128
+/// cells over 2^r m ∈ [1, 8) gives a cell centre c with 1/c and c^(1/3), and
+/// (1 + t)^(1/3), t = 2^r m/c − 1 (|t| ≤ 2⁻⁸), is its binomial series to t⁶ (remainder below
+/// 2⁻⁵⁸). ≈ 30 instructions and ≈ 40 cycles of latency against ≈ 135 instructions for libm's
+/// correctly rounded `cbrt`. Only for positive normal finite `x`, unchecked: the stiffness
+/// passes its base 1 − q ≥ 2⁻⁵³ (or 1 where the root is not used).
 #[inline(always)]
-fn cube_root_of_normal(x: f64) -> f64 {
+fn cube_root(x: f64) -> f64 {
     // Binomial coefficients of (1 + t)^(1/3).
     const C1: f64 = 1.0 / 3.0;
     const C2: f64 = -1.0 / 9.0;
@@ -345,9 +336,10 @@ mod tests {
             let x = libm::exp2(f64::from(3 * e));
             assert_eq!(cube_root(x), libm::exp2(f64::from(e)), "8^{e}");
         }
-        assert_eq!(cube_root(0.0), 0.0);
         assert_eq!(cube_root(1.0), 1.0);
-        assert!(cube_root(f64::NAN).is_nan());
+        for x in [f64::MIN_POSITIVE, f64::MAX] {
+            assert!(ulps(cube_root(x), libm::cbrt(x)) <= 3, "{x}");
+        }
     }
 
     #[test]
