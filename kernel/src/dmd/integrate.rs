@@ -354,7 +354,8 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 
 /// Forces and torques at `pos` from the contacts among the listed pairs (lists covering `pos`,
 /// slots checked by [`Neighbours::cover`]), with the slip `v_rel · slip_dt` from the velocities
-/// `vel`, `omega`; writes the new contact slots and swaps them in. Cannot fail.
+/// in `half`, summed into `sums` (which the caller has zeroed); writes the new contact slots and
+/// swaps them in. Cannot fail.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn forces(
     law: &Law,
@@ -366,7 +367,6 @@ pub(crate) fn forces(
     floor: Floor,
     slip_dt: f64,
 ) {
-    sums.fill([0.0; 6]);
     let w = &law.world;
     let r = w.radius();
     let cut = touch2(w);
@@ -529,6 +529,8 @@ pub(crate) fn step(
             World::wrap(p[2] + vh[2] * dt, w.lz),
         ];
         b.half[i] = [vh[0], vh[1], vh[2], wh[0], wh[1], wh[2]];
+        // The force pass's sums start from zero (scratch: harmless if the step is refused).
+        b.sums[i] = [0.0; 6];
     }
     nb.cover(w, b.next, grid, c.capacity)?;
     core::mem::swap(&mut b.pos, &mut b.next);
@@ -578,6 +580,7 @@ pub(crate) fn import(
     for ((u, v), o) in b.half.iter_mut().zip(b.vel.iter()).zip(b.omega.iter()) {
         *u = [v[0], v[1], v[2], o[0], o[1], o[2]];
     }
+    b.sums.fill([0.0; 6]);
     forces(law, b.pos, b.half, b.sums, c, nb, floor, 0.0);
     for ((s, f), t) in b
         .sums
