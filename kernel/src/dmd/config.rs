@@ -144,7 +144,8 @@ pub struct DmdConfig {
     pub contact_capacity: u32,
     /// Verlet skin, in d, in [0, 1]. With a skin > 0 each sphere keeps a list of the partners
     /// within d + skin, rebuilt only once some sphere has moved skin/2; 0 = search the cells every
-    /// step. Results do not depend on it (new contacts are ordered by partner index). Default 0.1.
+    /// step. Results do not depend on it (each particle's contacts are taken by ascending partner
+    /// index). Default 0.1.
     pub skin: f64,
     /// Neighbour-list entries per particle (partners of higher index within d + skin), 1..=1024.
     /// Default 32. A rebuild that needs more is refused with [`Error::Capacity`].
@@ -366,16 +367,18 @@ impl Derived {
     pub(crate) fn storage(&self, n: usize) -> StorageSize {
         let slots = n * self.capacity;
         StorageSize {
-            // 5 state vectors (x, v, ω, F, torque) + 4 scratch (next x, v½, ω½, list reference
-            // positions), pair and floor histories, column scratch.
-            floats: 9 * 3 * n + History::FLOATS * (slots + n) + self.columns,
-            // slot counts, partners, floor flags; the plan (counts, partners, sources); both
-            // grids; the placement cell list (heads, links); the neighbour list (counts, entries).
-            words: n
+            // 5 state vectors (x, v, ω, F, torque) + 6 scratch (next x, v½ and ω½, force and
+            // torque sums, list reference positions), pair and floor histories, the pair
+            // histories being written, column scratch.
+            floats: 11 * 3 * n + History::FLOATS * (2 * slots + n) + self.columns,
+            // slot counts and starts, partners, floor flags; the starts and partners being
+            // written; both grids; the placement cell list (heads, links); the neighbour list
+            // (counts, entries).
+            words: 2 * n
                 + slots
                 + n
                 + n
-                + 2 * slots
+                + slots
                 + NeighbourGrid::words(&self.cells, n)
                 + NeighbourGrid::words(&self.measure_grid, n)
                 + self.cells.cells()

@@ -104,11 +104,6 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-#[inline]
-fn norm(a: &[f64; 3]) -> f64 {
-    libm::sqrt(dot(a, a))
-}
-
 /// Walton's Mindlin-like tangential spring: one update of `h` for the tangential displacement
 /// `ds` (m, in the tangent plane of `n`), normal force `normal` (N), friction `mu` and initial
 /// stiffness `kt0` (N/m). `h.normal_old` becomes `normal`.
@@ -125,18 +120,21 @@ fn norm(a: &[f64; 3]) -> f64 {
 /// not taken for a reversal).
 pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu: f64, kt0: f64) {
     let t = &mut h.force;
-    // Rotate T into the tangent plane, keeping its magnitude.
-    let tn = dot(t, n);
-    if tn != 0.0 {
-        let mag = norm(t);
+    // Rotate T into the tangent plane keeping its magnitude: the slip axis is the direction of
+    // T's in-plane part p, and |T| is reused as the rotated magnitude (no second norm).
+    let t2 = dot(t, t);
+    let (mut tmag, mut axis) = (0.0, [0.0; 3]);
+    if t2 > 0.0 {
+        let tn = dot(t, n);
         let p = [t[0] - tn * n[0], t[1] - tn * n[1], t[2] - tn * n[2]];
-        let pm = norm(&p);
-        *t = if pm > 0.0 {
-            let s = mag / pm;
-            [p[0] * s, p[1] * s, p[2] * s]
+        let p2 = dot(&p, &p);
+        if p2 > 0.0 {
+            tmag = libm::sqrt(t2);
+            let inv = 1.0 / libm::sqrt(p2);
+            axis = [p[0] * inv, p[1] * inv, p[2] * inv];
         } else {
-            [0.0; 3]
-        };
+            *t = [0.0; 3];
+        }
     }
     if h.normal_old > 0.0 {
         h.turning *= normal / h.normal_old;
@@ -147,72 +145,139 @@ pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu:
         return;
     }
     let limit = mu * normal;
-    let tmag = norm(t);
-    let (mut axis, along) = if tmag > 0.0 {
-        let a = [t[0] / tmag, t[1] / tmag, t[2] / tmag];
-        (a, dot(ds, &a))
-    } else {
-        let s = norm(ds);
-        if s == 0.0 {
+    if tmag == 0.0 {
+        // No force yet: the slip axis is the direction of Δs, all of Δs is along it, loading.
+        let s2 = dot(ds, ds);
+        if s2 == 0.0 {
             return;
         }
-        ([ds[0] / s, ds[1] / s, ds[2] / s], s)
-    };
-    let across = [
-        ds[0] - along * axis[0],
-        ds[1] - along * axis[1],
-        ds[2] - along * axis[2],
-    ];
-    if along != 0.0 {
-        let dir = if along > 0.0 { 1.0 } else { -1.0 };
-        if dir != h.sign {
-            h.turning = tmag;
-            h.sign = dir;
+        if h.sign < 0.0 {
+            h.turning = 0.0;
+            h.sign = 1.0;
         }
-    }
-    let k = if along == 0.0 {
-        0.0
-    } else if h.sign > 0.0 {
-        stiffness(kt0, tmag - h.turning, limit - h.turning)
+        let k = stiffness(kt0, -h.turning, limit - h.turning);
+        *t = [k * ds[0], k * ds[1], k * ds[2]];
     } else {
-        stiffness(kt0, h.turning - tmag, limit + h.turning)
-    };
-    let mut scalar = tmag + k * along;
-    if scalar < 0.0 {
-        // Through zero while unloading: the same physical slip now loads along −axis.
-        axis = [-axis[0], -axis[1], -axis[2]];
-        scalar = -scalar;
-        h.turning = -h.turning;
-        h.sign = -h.sign;
+        // Along the axis (p/|p|) the law, across it K_T0: with `across = Δs − along·axis`,
+        // T = scalar·axis + K_T0·across = K_T0·Δs + (scalar − K_T0·along)·axis.
+        let along = dot(ds, &axis);
+        // Written as selects, not branches: the slip direction of a ringing bed is a coin toss.
+        let dir = 1.0f64.copysign(along);
+        let reversal = along != 0.0 && dir != h.sign;
+        // Increasing slip (sign +1): (T − T*)/(μN − T*); decreasing (−1): (T* − T)/(μN + T*).
+        // Without a reversal this needs only the old sign and turning point, not `along`, so
+        // the root runs alongside the projection onto the axis; after a reversal T* = |T|, the
+        // base is exactly 1 and K_T = K_T0 (0 if there is no room, μN − sign·|T| ≤ 0).
+        let sg = h.sign;
+        let same = stiffness(kt0, sg * (tmag - h.turning), limit - sg * h.turning);
+        let reversed = if limit - dir * tmag > 0.0 { kt0 } else { 0.0 };
+        h.turning = if reversal { tmag } else { h.turning };
+        h.sign = if reversal { dir } else { h.sign };
+        let k = if along == 0.0 {
+            0.0
+        } else if reversal {
+            reversed
+        } else {
+            same
+        };
+        let scalar = tmag + k * along;
+        if scalar < 0.0 {
+            // Through zero while unloading: the same physical slip now loads along −axis
+            // (scalar·axis, hence T, is unchanged by the flip).
+            h.turning = -h.turning;
+            h.sign = -h.sign;
+        }
+        let c = scalar - kt0 * along;
+        *t = [
+            kt0 * ds[0] + c * axis[0],
+            kt0 * ds[1] + c * axis[1],
+            kt0 * ds[2] + c * axis[2],
+        ];
     }
-    *t = [
-        scalar * axis[0] + kt0 * across[0],
-        scalar * axis[1] + kt0 * across[1],
-        scalar * axis[2] + kt0 * across[2],
-    ];
-    let m = norm(t);
-    if m > limit {
-        let s = limit / m;
+    // Sliding: |T| ≤ μN, compared squared (the root only when the cap applies).
+    let m2 = dot(t, t);
+    if m2 > limit * limit {
+        let s = limit / libm::sqrt(m2);
         *t = [t[0] * s, t[1] * s, t[2] * s];
     }
 }
 
 /// `K_T0 (1 − travelled/room)^(1/3)`, base clamped to [0, 1]; `room ≤ 0` is full sliding.
+/// Branch-free: the root is always taken (of 1 where the base is 0 or undefined) and the result
+/// selected.
 #[inline]
 fn stiffness(kt0: f64, travelled: f64, room: f64) -> f64 {
-    if room <= 0.0 {
-        return 0.0;
-    }
     let base = (1.0 - travelled / room).clamp(0.0, 1.0);
-    // cbrt(1) = 1 and cbrt(0) = 0 exactly: skip the call there (after a slip reversal the
-    // travelled distance is exactly 0), with the same bits.
-    if base == 1.0 {
-        kt0
-    } else if base == 0.0 {
-        kt0 * base
+    let positive = (base > 0.0) & (room > 0.0);
+    let root = cube_root(if positive { base } else { 1.0 });
+    if positive {
+        kt0 * root
     } else {
-        kt0 * libm::cbrt(base)
+        0.0
     }
+}
+
+/// Cells per factor of 2 of the cube-root table.
+const CELLS: usize = 128;
+
+/// For r = 0, 1, 2 and cell k, the centre c = 2^r (1 + (k + ½)/128): `[1/c, c^(1/3)]`.
+static CUBE_ROOT_TABLE: [[f64; 2]; 3 * CELLS] = cube_root_table();
+
+/// Builds [`CUBE_ROOT_TABLE`] at compile time (Newton on y³ = c, converged).
+const fn cube_root_table() -> [[f64; 2]; 3 * CELLS] {
+    let mut t = [[0.0; 2]; 3 * CELLS];
+    let mut r = 0;
+    while r < 3 {
+        let mut k = 0;
+        while k < CELLS {
+            let c = (1u32 << r) as f64 * (1.0 + (k as f64 + 0.5) / CELLS as f64);
+            let mut y = 1.5;
+            let mut i = 0;
+            while i < 40 {
+                y -= (y * y * y - c) / (3.0 * y * y);
+                i += 1;
+            }
+            t[r * CELLS + k] = [1.0 / c, y];
+            k += 1;
+        }
+        r += 1;
+    }
+    t
+}
+
+/// Cube root of a positive `x`, within 3 ulp of the correctly rounded one (2×10⁷ random
+/// arguments over [2⁻⁵³, 1) and all exponents down to 2⁻⁵²; the unit test checks 2×10⁵ of them),
+/// in plain f64 arithmetic with a short dependent chain: x = 2^(3q + r) m, a table of 3 × 128
+/// cells over 2^r m ∈ [1, 8) gives a cell centre c with 1/c and c^(1/3), and
+/// (1 + t)^(1/3), t = 2^r m/c − 1 (|t| ≤ 2⁻⁸), is its binomial series to t⁶ (remainder below
+/// 2⁻⁵⁸). ≈ 30 instructions and ≈ 40 cycles of latency against ≈ 135 instructions for libm's
+/// correctly rounded `cbrt`. Only for positive normal finite `x`, unchecked: the stiffness
+/// passes its base 1 − q ≥ 2⁻⁵³ (or 1 where the root is not used).
+#[inline(always)]
+fn cube_root(x: f64) -> f64 {
+    // Binomial coefficients of (1 + t)^(1/3).
+    const C1: f64 = 1.0 / 3.0;
+    const C2: f64 = -1.0 / 9.0;
+    const C3: f64 = 5.0 / 81.0;
+    const C4: f64 = -10.0 / 243.0;
+    const C5: f64 = 22.0 / 729.0;
+    const C6: f64 = -154.0 / 6561.0;
+    let bits = x.to_bits();
+    // Biased exponent E = 3q + r, so x = 2^(3 (q − 341) + r) m.
+    let biased = bits >> 52;
+    let q = biased / 3;
+    let r = biased - 3 * q;
+    let mantissa = bits & ((1 << 52) - 1);
+    let u = f64::from_bits(mantissa | ((1023 + r) << 52));
+    let [inv_c, root_c] = CUBE_ROOT_TABLE[r as usize * CELLS + (mantissa >> 45) as usize];
+    let t = u * inv_c - 1.0;
+    // Estrin's scheme, small terms first.
+    let t2 = t * t;
+    let t4 = t2 * t2;
+    let small = t2 * (C2 + t * C3) + t4 * ((C4 + t * C5) + t2 * C6);
+    let series = 1.0 + (t * C1 + small);
+    let scale = f64::from_bits((q + 1023 - 341) << 52);
+    (root_c * scale) * series
 }
 
 /// Elastic energy of the tangential spring, `|T|²/(2 K_T0)` (J): exact for the linear part of the
@@ -242,6 +307,39 @@ mod tests {
         assert_eq!(normal_force(k1, k2, plastic, residual, &mut amax), 0.0);
         let f = normal_force(k1, k2, plastic, 0.005, &mut amax);
         assert!((f - k2 * (0.005 - residual)).abs() < 1e-12, "{f}");
+    }
+
+    /// Distance in ulps between two finite positive doubles.
+    fn ulps(a: f64, b: f64) -> u64 {
+        a.to_bits().abs_diff(b.to_bits())
+    }
+
+    #[test]
+    fn cube_root_is_within_three_ulp_of_libm() {
+        // 10⁵ arguments uniform in (0, 1) and 10⁵ with uniform random bits over [2⁻⁵², 1),
+        // against libm's correctly rounded cbrt; exact at the powers of 8.
+        let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut worst = 0;
+        for k in 0..200_000 {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            let x = if k % 2 == 0 {
+                ((s >> 11) | 1) as f64 / (1u64 << 53) as f64
+            } else {
+                f64::from_bits(0x3cb0_0000_0000_0000 + s % 0x0340_0000_0000_0000)
+            };
+            worst = worst.max(ulps(cube_root(x), libm::cbrt(x)));
+        }
+        assert!(worst <= 3, "{worst} ulp");
+        for e in -300..300 {
+            let x = libm::exp2(f64::from(3 * e));
+            assert_eq!(cube_root(x), libm::exp2(f64::from(e)), "8^{e}");
+        }
+        assert_eq!(cube_root(1.0), 1.0);
+        for x in [f64::MIN_POSITIVE, f64::MAX] {
+            assert!(ulps(cube_root(x), libm::cbrt(x)) <= 3, "{x}");
+        }
     }
 
     #[test]

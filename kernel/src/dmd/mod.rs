@@ -9,8 +9,9 @@
 //! falls on a fixed step count and the floor is evaluated at step times, so slicing a run into
 //! any budgets gives the same bits.
 //!
-//! Contact history lives in fixed per-particle slots of the host-lent storage: each pair once, in
-//! the slots of its lower index (partner, α_max, T, T*, N_old, slip sign), and one floor contact
+//! Contact history lives in the host-lent storage: each pair once, with its lower index (partner,
+//! α_max, T, T*, N_old, slip sign; packed in particle order, at most
+//! [`DmdConfig::contact_capacity`] per particle), and one floor contact
 //! per particle. A step that would need more slots than [`DmdConfig::contact_capacity`] is refused
 //! with [`Error::Capacity`] and leaves the simulation exactly as before it.
 
@@ -218,20 +219,37 @@ impl<'a> Dmd<'a> {
             force: vector(),
             torque: vector(),
             next: vector(),
-            half_v: vector(),
-            half_w: vector(),
+            half: {
+                let v = carve.floats(6 * n).as_chunks_mut::<6>().0;
+                v.fill([0.0; 6]);
+                v
+            },
+            sums: {
+                let v = carve.floats(6 * n).as_chunks_mut::<6>().0;
+                v.fill([0.0; 6]);
+                v
+            },
         };
         let history = carve
             .floats(History::FLOATS * n * cap)
             .as_chunks_mut::<7>()
             .0;
         let floor = carve.floats(History::FLOATS * n).as_chunks_mut::<7>().0;
+        let next_history = carve
+            .floats(History::FLOATS * n * cap)
+            .as_chunks_mut::<7>()
+            .0;
         let columns = carve.floats(derived.columns);
         let count = carve.words(n);
         count.fill(0);
         let contacts = Contacts {
             capacity: cap,
             count,
+            start: {
+                let s = carve.words(n);
+                s.fill(0);
+                s
+            },
             partner: carve.words(n * cap),
             history,
             floor_on: {
@@ -240,9 +258,9 @@ impl<'a> Dmd<'a> {
                 f
             },
             floor,
-            plan_count: carve.words(n),
-            plan_partner: carve.words(n * cap),
-            plan_from: carve.words(n * cap),
+            next_start: carve.words(n),
+            next_partner: carve.words(n * cap),
+            next_history,
         };
         let grid = NeighbourGrid::new(
             derived.cells,
@@ -260,6 +278,7 @@ impl<'a> Dmd<'a> {
             count: carve.words(n),
             list: carve.words(n * derived.neighbour_capacity),
             reference: carve.vectors(n),
+            longest: 0,
             valid: false,
         };
         Ok(Dmd {
@@ -388,11 +407,12 @@ impl<'a> Dmd<'a> {
     pub fn pair_history(&self, i: usize, j: usize) -> Option<History> {
         let (i, j) = if i < j { (i, j) } else { (j, i) };
         let c = &self.contacts;
-        let count = *c.count.get(i)? as usize;
-        let base = i * c.capacity;
-        (0..count)
-            .find(|&k| c.partner[base + k] as usize == j)
-            .map(|k| History::load(&c.history[base + k]))
+        if i >= c.count.len() {
+            return None;
+        }
+        c.slots(i)
+            .find(|&k| c.partner[k] as usize == j)
+            .map(|k| History::load(&c.history[k]))
     }
 
     /// History of the floor contact of `i`, if it touches the floor.
@@ -722,10 +742,9 @@ impl<'a> Dmd<'a> {
         let mut elastic = 0.0;
         let (mut pairs, mut bearing, mut max_overlap) = (0u32, 0u32, 0.0f64);
         for i in 0..n {
-            let base = i * c.capacity;
-            for k in 0..c.count[i] as usize {
-                let j = c.partner[base + k] as usize;
-                let h = History::load(&c.history[base + k]);
+            for k in c.slots(i) {
+                let j = c.partner[k] as usize;
+                let h = History::load(&c.history[k]);
                 let s = separation(w, &self.bodies.pos[i], &self.bodies.pos[j]);
                 let alpha = w.diameter - libm::sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]);
                 elastic += contact::normal_energy(d.k2, d.plastic, alpha, h.alpha_max)
