@@ -55,17 +55,19 @@ fn golden_state_hash() {
     };
     let mut sim = new_dmd(&config);
     let p = sim.pour().unwrap();
-    println!("pour: {p:?}");
-    assert_eq!(p.outcome, Outcome::Settled);
+    assert_eq!(p.outcome, Outcome::Settled, "{p:?}");
     let mut v = vec![sim.measure().unwrap().bed.bulk_fraction];
     for _ in 0..2 {
         sim.tap().unwrap();
         v.push(sim.measure().unwrap().bed.bulk_fraction);
     }
     let hash = sim.state_hash();
-    println!("actual:   hash {hash:#018x} v {v:?} steps {}", sim.steps());
-    println!("expected: hash {HASH:#018x} v {V:?}");
-    assert_eq!(hash, HASH, "golden hash");
+    assert_eq!(
+        hash,
+        HASH,
+        "golden hash: actual {hash:#018x} v {v:?} steps {}, expected {HASH:#018x} v {V:?}",
+        sim.steps()
+    );
     for (a, e) in v.iter().zip(V) {
         assert!((a - e).abs() < 5e-5, "v {a} against {e}");
     }
@@ -180,8 +182,7 @@ fn sizes_and_short_buffers() {
     let config = small();
     let mut sim = new_dmd(&config);
     assert_eq!(sim.snapshot_size(), 192 + 128 * 60);
-    let p = sim.pour().unwrap();
-    println!("pour: {p:?}");
+    sim.pour().unwrap();
     let m = sim.measure().unwrap();
     let (p, f) = (m.pair_contacts as usize, m.floor_contacts as usize);
     assert!(p > 0 && f > 0);
