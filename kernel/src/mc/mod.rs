@@ -715,11 +715,11 @@ impl<'a> Mc<'a> {
     /// Runs up to `n` trial moves; returns how many ran (fewer only if a cell would overflow).
     ///
     /// Trials are drawn a batch at a time (see [`draws`]): the survivors of the draws are packed
-    /// without a branch, then run in order. On a big bed the batches are pipelined so that the
-    /// memory a trial reads is already on its way when it runs: batch `b + 2` is drawn and its
-    /// movers' data requested, then the neighbours of batch `b + 1`'s movers are requested, then
-    /// batch `b` runs. The generator ends after the draws of the trials that ran, exactly as if
-    /// each trial had drawn for itself.
+    /// without a branch, then run in order. Batches are drawn two ahead of the one that runs, and
+    /// on a big bed each mover's position and list are read as it is drawn, so that they are in
+    /// cache when its trial runs. (Reading its neighbours' positions ahead too was measured slower
+    /// at every N: a flood of loads that mostly miss.) The generator ends after the draws of the
+    /// trials that ran, exactly as if each trial had drawn for itself.
     fn run_trials(&mut self, n: u64) -> u64 {
         if !self.lists.valid() && self.delta <= verlet::MAX_DELTA && self.cells.wide_enough() {
             self.lists
@@ -739,9 +739,6 @@ impl<'a> Mc<'a> {
         for b in 0..total.min(2) {
             self.draw_batch(&drawer, &mut batches[b as usize], size(b), warm);
         }
-        if warm && total > 1 {
-            self.warm_batch(&batches[1]);
-        }
         // Count in registers; the counters are settled once per call.
         let mut accepted = 0u64;
         let mut done = 0u64;
@@ -749,9 +746,6 @@ impl<'a> Mc<'a> {
             if b + 2 < total {
                 let slot = &mut batches[((b + 2) % 3) as usize];
                 self.draw_batch(&drawer, slot, size(b + 2), warm);
-            }
-            if warm && b + 1 < total {
-                self.warm_batch(&batches[((b + 1) % 3) as usize]);
             }
             let batch = &batches[(b % 3) as usize];
             for &(t, draw) in &batch.kept[..batch.len] {
@@ -798,16 +792,6 @@ impl<'a> Mc<'a> {
             kept += usize::from(!draw.rejected);
         }
         batch.len = kept;
-    }
-
-    /// Requests the positions of the listed neighbours of each mover in `batch`.
-    #[inline(always)]
-    fn warm_batch(&self, batch: &Batch) {
-        for &(_, draw) in &batch.kept[..batch.len] {
-            for &j in self.lists.list(draw.particle as usize) {
-                hint::prefetch(self.positions, j as usize);
-            }
-        }
     }
 
     /// One Metropolis trial move (PHYSICS.md §1) with the given draws. Returns whether it was

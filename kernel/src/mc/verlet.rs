@@ -125,16 +125,6 @@ impl<'a> VerletLists<'a> {
         hint::prefetch(self.ids, i * LIST);
     }
 
-    /// The list of `i` as it stands, or nothing if the lists are not valid.
-    #[inline]
-    pub(crate) fn list(&self, i: usize) -> &[u32] {
-        if !self.valid {
-            return &[];
-        }
-        let len = (self.len[i] as usize).min(LIST);
-        &self.ids[i * LIST..i * LIST + len]
-    }
-
     /// The list of `i`, in no particular order (the caller may reorder it).
     #[inline]
     pub(crate) fn list_mut(&mut self, i: usize) -> &mut [u32] {
