@@ -1,13 +1,13 @@
 //! Runs the `tapsim` binary on tiny beds: output formats, thread independence, bad input, --out.
 
-use std::collections::BTreeMap;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 use serde_json::Value;
 
-const BIN: &str = env!("CARGO_BIN_EXE_tapsim");
+mod common;
+use common::{files, ok, read, refused, scratch, tapsim, BIN};
 
 /// A tiny bed: 200 spheres in a 6 d × 6 d box (about 5 d deep), 3 taps, 2 realizations.
 const TINY: &[&str] = &[
@@ -24,36 +24,8 @@ const TINY: &[&str] = &[
     "--quiet",
 ];
 
-/// A fresh scratch directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{name}"));
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn tapsim(args: &[&str]) -> Output {
-    Command::new(BIN).args(args).output().expect("run tapsim")
-}
-
 fn study(out: &Path, extra: &[&str]) -> Output {
-    let mut args = vec!["study", "--out", out.to_str().unwrap()];
-    args.extend_from_slice(TINY);
-    args.extend_from_slice(extra);
-    tapsim(&args)
-}
-
-fn ok(o: &Output) {
-    assert!(
-        o.status.success(),
-        "tapsim failed ({:?}): {}",
-        o.status,
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
-
-fn read(path: &Path) -> String {
-    fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    common::study(TINY, out, extra)
 }
 
 /// Parses a CSV with a header into (header, rows of numbers).
@@ -237,20 +209,6 @@ fn check_study(dir: &Path, taps: usize, m: usize, profile_at: &[u32]) -> Vec<Str
     hashes
 }
 
-fn files(dir: &Path) -> BTreeMap<String, String> {
-    fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap())
-        .filter(|e| e.path().is_file())
-        .map(|e| {
-            (
-                e.file_name().to_string_lossy().into_owned(),
-                read(&e.path()),
-            )
-        })
-        .collect()
-}
-
 #[test]
 fn study_writes_every_output_and_threads_do_not_change_a_bit() {
     let root = scratch("threads");
@@ -413,23 +371,6 @@ fn flags_override_the_config_file() {
 }
 
 /// Runs with bad input; checks exit status 2, one line on stderr naming `flag`, and no output.
-fn refused(args: &[&str], flag: &str) {
-    let root = scratch(&format!("bad{}", flag.trim_start_matches('-')));
-    let out = root.join("out");
-    let mut all = vec!["study", "--out", out.to_str().unwrap()];
-    all.extend_from_slice(args);
-    let o = tapsim(&all);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-    assert_eq!(
-        err.trim_end().lines().count(),
-        1,
-        "{args:?}: not one line: {err}"
-    );
-    assert!(err.contains(flag), "{args:?}: '{err}' does not name {flag}");
-    assert!(!out.exists(), "{args:?}: output written despite bad input");
-}
-
 #[test]
 fn bad_input_is_one_line_naming_the_flag_with_status_2() {
     refused(&["--bogus", "1"], "--bogus");

@@ -1,14 +1,14 @@
 //! `tapsim study --engine dmd` on tiny beds: the outputs, units of d, thread independence bit for
 //! bit, the DMD flags and TOML keys, and bad input refused naming the flag.
 
-use std::collections::BTreeMap;
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Output;
 
 use serde_json::Value;
 
-const BIN: &str = env!("CARGO_BIN_EXE_tapsim");
+mod common;
+use common::{files, ok, read, refused, scratch, tapsim};
 
 /// A tiny DMD bed: 60 spheres in a 4 d × 4 d box, the pour capped at 20 000 steps (≈ 0.16 s),
 /// 2 taps with a 0.05 s rest (≈ 14 000 steps each), 2 realizations: ≈ 6×10⁶ particle-steps.
@@ -34,49 +34,8 @@ const TINY: &[&str] = &[
 
 const HEADER: &str = "tap,v_mean,v_std,v_global_mean,nc_mean,height_mean,steps_mean,converged_fraction,kinetic_mean,kinetic_max,max_overlap_mean,force_bearing_mean";
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("dmd-{name}"));
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn tapsim(args: &[&str]) -> Output {
-    Command::new(BIN).args(args).output().expect("run tapsim")
-}
-
 fn study(out: &Path, extra: &[&str]) -> Output {
-    let mut args = vec!["study", "--out", out.to_str().unwrap()];
-    args.extend_from_slice(TINY);
-    args.extend_from_slice(extra);
-    tapsim(&args)
-}
-
-fn ok(o: &Output) {
-    assert!(
-        o.status.success(),
-        "tapsim failed ({:?}): {}",
-        o.status,
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
-
-fn read(path: &Path) -> String {
-    fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
-fn files(dir: &Path) -> BTreeMap<String, String> {
-    fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap())
-        .filter(|e| e.path().is_file())
-        .map(|e| {
-            (
-                e.file_name().to_string_lossy().into_owned(),
-                read(&e.path()),
-            )
-        })
-        .collect()
+    common::study(TINY, out, extra)
 }
 
 /// Checks the outputs of a TINY study; returns the realization hashes.
@@ -303,19 +262,6 @@ fn dmd_flags_and_toml_keys_reach_the_kernel_configuration() {
 }
 
 /// Bad input: exit status 2, one line on stderr naming `flag`, no output written.
-fn refused(args: &[&str], flag: &str) {
-    let root = scratch(&format!("bad{}", flag.trim_start_matches('-')));
-    let out = root.join("out");
-    let mut all = vec!["study", "--out", out.to_str().unwrap()];
-    all.extend_from_slice(args);
-    let o = tapsim(&all);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-    assert!(err.contains(flag), "{args:?}: '{err}' does not name {flag}");
-    assert!(!out.exists(), "{args:?}: output written despite bad input");
-}
-
 #[test]
 fn bad_dmd_input_is_refused_naming_the_flag() {
     let dmd = |extra: &[&str], flag: &str| {
