@@ -74,38 +74,52 @@ fn library_dir() -> &'static Path {
 
 /// Compiles examples_c/`name`.c (statically, or against the shared library) into the target dir.
 fn compile(name: &str, shared: bool, extra: &[&str]) -> PathBuf {
-    let lib = library_dir();
-    let out_dir = profile_dir().join("c-examples");
-    std::fs::create_dir_all(&out_dir).expect("create c-examples dir");
-    let exe = out_dir.join(if shared {
+    let exe = examples_dir().join(if shared {
         format!("{name}-shared")
     } else {
         name.to_string()
     });
-    let mut gcc = Command::new("gcc");
-    gcc.args(C_FLAGS)
+    let src = root().join("examples_c").join(format!("{name}.c"));
+    build("gcc", C_FLAGS, &src, shared, extra, &exe);
+    exe
+}
+
+/// The directory the examples are built in (created).
+fn examples_dir() -> PathBuf {
+    let dir = profile_dir().join("c-examples");
+    std::fs::create_dir_all(&dir).expect("create c-examples dir");
+    dir
+}
+
+/// Builds `src` into `exe` with `compiler` and `flags` against the library (`shared`: the
+/// shared one, found through an rpath; else the static archive), `extra` link arguments after
+/// it; the test fails if the compiler refuses.
+fn build(compiler: &str, flags: &[&str], src: &Path, shared: bool, extra: &[&str], exe: &Path) {
+    let lib = library_dir();
+    let mut cc = Command::new(compiler);
+    cc.args(flags)
         .arg(format!("-I{}", root().join("include").display()))
-        .arg(root().join("examples_c").join(format!("{name}.c")));
+        .arg(src);
     if shared {
-        gcc.arg(format!("-L{}", lib.display()))
+        cc.arg(format!("-L{}", lib.display()))
             .arg("-ltapsim")
             .arg(format!("-Wl,-rpath,{}", lib.display()));
     } else {
-        gcc.arg(lib.join("libtapsim.a"));
+        cc.arg(lib.join("libtapsim.a"));
     }
-    let out = gcc
+    let out = cc
         .args(extra)
         .args(LINK_FLAGS)
         .arg("-o")
-        .arg(&exe)
+        .arg(exe)
         .output()
-        .expect("run gcc");
+        .unwrap_or_else(|e| panic!("run {compiler}: {e}"));
     assert!(
         out.status.success(),
-        "gcc rejects examples_c/{name}.c:\n{}",
+        "{compiler} rejects {}:\n{}",
+        src.display(),
         String::from_utf8_lossy(&out.stderr)
     );
-    exe
 }
 
 /// Runs `exe` with `args`; returns stdout, failing on a non-zero exit.
@@ -265,26 +279,11 @@ fn readme_minimal_program_works() {
     let readme = std::fs::read_to_string(root().join("README.md")).expect("README.md");
     let start = readme.find("```c\n").expect("a ```c block in README.md") + 5;
     let len = readme[start..].find("```").expect("end of the ```c block");
-    let dir = profile_dir().join("c-examples");
-    std::fs::create_dir_all(&dir).expect("create c-examples dir");
+    let dir = examples_dir();
     let src = dir.join("readme.c");
     std::fs::write(&src, &readme[start..start + len]).expect("write readme.c");
     let exe = dir.join("readme");
-    let out = Command::new("gcc")
-        .args(C_FLAGS)
-        .arg(format!("-I{}", root().join("include").display()))
-        .arg(&src)
-        .arg(library_dir().join("libtapsim.a"))
-        .args(LINK_FLAGS)
-        .arg("-o")
-        .arg(&exe)
-        .output()
-        .expect("run gcc");
-    assert!(
-        out.status.success(),
-        "gcc rejects README's program:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    build("gcc", C_FLAGS, &src, false, &[], &exe);
     let out = run(&exe, &[]);
     let taps = lines_starting(&out, "tap");
     assert_eq!(taps.len(), 5, "{out}");
@@ -298,8 +297,7 @@ fn readme_minimal_program_works() {
 #[test]
 fn cpp_program_links_and_runs() {
     // The header's extern "C" block must give C linkage, or this does not link.
-    let dir = profile_dir().join("c-examples");
-    std::fs::create_dir_all(&dir).expect("create c-examples dir");
+    let dir = examples_dir();
     let src = dir.join("host.cpp");
     std::fs::write(
         &src,
@@ -325,21 +323,8 @@ int main()
     )
     .expect("write host.cpp");
     let exe = dir.join("host-cpp");
-    let out = Command::new("g++")
-        .args(["-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror"])
-        .arg(format!("-I{}", root().join("include").display()))
-        .arg(&src)
-        .arg(library_dir().join("libtapsim.a"))
-        .args(LINK_FLAGS)
-        .arg("-o")
-        .arg(&exe)
-        .output()
-        .expect("run g++");
-    assert!(
-        out.status.success(),
-        "g++ rejects a C++ host:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let flags = ["-std=c++11", "-Wall", "-Wextra", "-Wpedantic", "-Werror"];
+    build("g++", &flags, &src, false, &[], &exe);
     let out = run(&exe, &[]);
     assert!(
         out.starts_with("cpp ok size ") && out.contains("an operation is in progress"),
@@ -371,7 +356,7 @@ fn only_line<'a>(out: &'a str, word: &str) -> &'a str {
 #[test]
 fn replay_resumes_in_a_fresh_process_bit_for_bit() {
     let exe = replay_exe();
-    let dir = profile_dir().join("c-examples");
+    let dir = examples_dir();
     let file = dir.join(format!("replay-{}.snap", std::process::id()));
     let path = file.to_str().expect("UTF-8 path");
     let (n, taps, k) = ("300", "3", "2");
