@@ -275,10 +275,7 @@ pub unsafe extern "C" fn tapsim_dmd_begin_pour(
 ) -> tapsim_status {
     ffi_boundary!(dmd = sim, |handle| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.dmd.begin_pour())?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.dmd.begin_pour())) }
     })
 }
 
@@ -301,10 +298,7 @@ pub unsafe extern "C" fn tapsim_dmd_begin_tap(
 ) -> tapsim_status {
     ffi_boundary!(dmd = sim, |handle| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.dmd.begin_tap())?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.dmd.begin_tap())) }
     })
 }
 
@@ -325,10 +319,11 @@ pub unsafe extern "C" fn tapsim_dmd_begin_run(
 ) -> tapsim_status {
     ffi_boundary!(dmd = sim, |handle| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.dmd.begin_run(steps))?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe {
+            ptr::run_reporting(progress, handle.region, || {
+                kernel(handle.dmd.begin_run(steps))
+            })
+        }
     })
 }
 
@@ -356,16 +351,17 @@ pub unsafe extern "C" fn tapsim_dmd_begin_tap_with(
     progress: *mut tapsim_dmd_progress,
 ) -> tapsim_status {
     ffi_boundary!(dmd = sim, |handle| {
-        // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
         let tap = HalfSine {
             amplitude,
             duration,
             rest,
         };
-        let p = kernel(handle.dmd.begin_tap_with(tap))?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        // SAFETY: the function's contract.
+        unsafe {
+            ptr::run_reporting(progress, handle.region, || {
+                kernel(handle.dmd.begin_tap_with(tap))
+            })
+        }
     })
 }
 
@@ -389,16 +385,16 @@ pub unsafe extern "C" fn tapsim_dmd_begin_tap_gamma(
     progress: *mut tapsim_dmd_progress,
 ) -> tapsim_status {
     ffi_boundary!(dmd = sim, |handle| {
+        let dmd = &mut handle.dmd;
+        let begin = || {
+            let gravity = dmd.config().gravity;
+            if !(gamma.is_finite() && gamma >= 0.0 && gravity > 0.0) {
+                return Err(TAPSIM_ERR_INVALID_ARGUMENT);
+            }
+            kernel(dmd.begin_tap_with(HalfSine::from_gamma(gamma, duration, rest, gravity)))
+        };
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let gravity = handle.dmd.config().gravity;
-        if !(gamma.is_finite() && gamma >= 0.0 && gravity > 0.0) {
-            return Err(TAPSIM_ERR_INVALID_ARGUMENT);
-        }
-        let tap = HalfSine::from_gamma(gamma, duration, rest, gravity);
-        let p = kernel(handle.dmd.begin_tap_with(tap))?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe { ptr::run_reporting(progress, handle.region, begin) }
     })
 }
 
@@ -472,10 +468,11 @@ pub unsafe extern "C" fn tapsim_dmd_begin_path(
 ) -> tapsim_status {
     ffi_boundary!(dmd = sim, |handle| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.dmd.begin_path(steps))?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe {
+            ptr::run_reporting(progress, handle.region, || {
+                kernel(handle.dmd.begin_path(steps))
+            })
+        }
     })
 }
 
@@ -651,10 +648,11 @@ pub unsafe extern "C" fn tapsim_dmd_advance(
             return Err(TAPSIM_ERR_INVALID_ARGUMENT);
         }
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.dmd.advance(budget))?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe {
+            ptr::run_reporting(progress, handle.region, || {
+                kernel(handle.dmd.advance(budget))
+            })
+        }
     })
 }
 
@@ -689,10 +687,7 @@ pub unsafe extern "C" fn tapsim_dmd_pour(
 ) -> tapsim_status {
     ffi_boundary!(dmd = sim, |handle| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.dmd.pour())?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.dmd.pour())) }
     })
 }
 
@@ -711,10 +706,7 @@ pub unsafe extern "C" fn tapsim_dmd_tap(
 ) -> tapsim_status {
     ffi_boundary!(dmd = sim, |handle| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.dmd.tap())?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.dmd.tap())) }
     })
 }
 

@@ -290,10 +290,7 @@ pub unsafe extern "C" fn tapsim_mc_begin_pour(
 ) -> tapsim_status {
     ffi_boundary!(sim = sim, |handle| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.mc.begin_pour())?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.mc.begin_pour())) }
     })
 }
 
@@ -318,10 +315,7 @@ pub unsafe extern "C" fn tapsim_mc_begin_tap(
     ffi_boundary!(sim = sim, |handle| {
         let tap = types::tap(kind, amount)?;
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.mc.begin_tap(tap))?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.mc.begin_tap(tap))) }
     })
 }
 
@@ -342,10 +336,7 @@ pub unsafe extern "C" fn tapsim_mc_begin_settle(
 ) -> tapsim_status {
     ffi_boundary!(sim = sim, |handle| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.mc.begin_settle())?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.mc.begin_settle())) }
     })
 }
 
@@ -372,10 +363,11 @@ pub unsafe extern "C" fn tapsim_mc_advance(
             return Err(TAPSIM_ERR_INVALID_ARGUMENT);
         }
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.mc.advance(budget))?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe {
+            ptr::run_reporting(progress, handle.region, || {
+                kernel(handle.mc.advance(budget))
+            })
+        }
     })
 }
 
@@ -410,10 +402,7 @@ pub unsafe extern "C" fn tapsim_mc_pour(
 ) -> tapsim_status {
     ffi_boundary!(sim = sim, |handle| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.mc.pour())?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.mc.pour())) }
     })
 }
 
@@ -435,10 +424,7 @@ pub unsafe extern "C" fn tapsim_mc_tap(
     ffi_boundary!(sim = sim, |handle| {
         let tap = types::tap(kind, amount)?;
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.mc.tap(tap))?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.mc.tap(tap))) }
     })
 }
 
@@ -457,10 +443,7 @@ pub unsafe extern "C" fn tapsim_mc_settle(
 ) -> tapsim_status {
     ffi_boundary!(sim = sim, |handle| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::optional_output(progress, &handle.region) }?;
-        let p = kernel(handle.mc.settle())?;
-        ptr::write_optional(out, p.into());
-        Ok(())
+        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.mc.settle())) }
     })
 }
 

@@ -67,6 +67,24 @@ impl<T> Out<T> {
     }
 }
 
+/// Checks the optional output `p` (NULL or writable for one `T`, outside `avoid`), runs `op`, and
+/// writes its result there only if it succeeded: the shape of every call that starts or advances
+/// an operation and reports its progress.
+///
+/// # Safety
+/// As [`optional_output`].
+pub(crate) unsafe fn run_reporting<T, R: Into<T>>(
+    p: *mut T,
+    avoid: Region,
+    op: impl FnOnce() -> Result<R, tapsim_status>,
+) -> Result<(), tapsim_status> {
+    // SAFETY: the caller's contract.
+    let out = unsafe { optional_output(p, &avoid) }?;
+    let value = op()?;
+    write_optional(out, value.into());
+    Ok(())
+}
+
 /// Writes `value` to an output the caller may have left NULL (see [`optional_output`]).
 pub(crate) fn write_optional<T>(out: Option<Out<T>>, value: T) {
     if let Some(out) = out {
