@@ -1,7 +1,9 @@
 //! The tangential law alone (PHYSICS.md §4 DMD 3): Walton's Mindlin-like spring at constant N,
 //! loading from zero and unloading from a turning point through zero.
 
-use tapsim_kernel::dmd::contact::{normal_force, tangential, History};
+use tapsim_kernel::dmd::contact::{
+    contact_lanes, damped, normal_force, tangential, History, Springs, LANES,
+};
 
 const MU: f64 = 0.5;
 const NORMAL: f64 = 2.0;
@@ -139,4 +141,194 @@ fn walton_braun_unloads_along_k2() {
     let beyond = normal_force(k1, k2, plastic, 1.2e-4, &mut amax);
     assert_eq!(beyond, k1 * 1.2e-4);
     assert_eq!(amax, 1.2e-4);
+}
+
+/// xorshift64 stream for the random histories below.
+struct Stream(u64);
+
+impl Stream {
+    fn word(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f64 {
+        (self.word() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Uniform in [−1, 1).
+    fn signed(&mut self) -> f64 {
+        2.0 * self.unit() - 1.0
+    }
+    fn pick(&mut self, k: u64) -> u64 {
+        self.word() % k
+    }
+}
+
+/// One random contact: overlap, normal velocity, η, μ, n, Δs and a history, drawn so that every
+/// case of the law comes up: fresh contacts (T = 0, also −0), T along n (dropped by the rotation),
+/// T in and out of the tangent plane, Δs = 0 and Δs across the axis (along = 0), N_old = 0,
+/// unloading to N = 0, both slip signs, turning points on both sides, slips large enough to
+/// reverse, cross zero and slide.
+fn random_contact(s: &mut Stream) -> (f64, f64, f64, f64, [f64; 3], [f64; 3], History) {
+    let k1 = 2.8e5;
+    let mu = [0.1, 0.5, 0.0][s.pick(3) as usize];
+    // Normals: ŷ exactly (so T along n and along = 0 can be exact), or random unit vectors.
+    let n = if s.pick(2) == 0 {
+        [0.0, 1.0, 0.0]
+    } else {
+        let v = [s.signed(), s.signed(), s.signed()];
+        let m = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        [v[0] / m, v[1] / m, v[2] / m]
+    };
+    let alpha = 1e-5 * (0.01 + s.unit());
+    // α_max below α (loading), a little above (unloading), or far above (N = 0).
+    let alpha_max = match s.pick(4) {
+        0 => 0.0,
+        1 => alpha * (0.5 + 0.5 * s.unit()),
+        2 => alpha * (1.0 + 0.1 * s.unit()),
+        _ => alpha * 20.0,
+    };
+    let normal_scale = k1 * alpha;
+    let limit = mu * normal_scale;
+    let eta = if s.pick(2) == 0 { 0.0 } else { 10.0 * s.unit() };
+    let vn = 0.1 * s.signed();
+    let magnitude = limit * s.unit();
+    let force = match s.pick(7) {
+        0 => [0.0; 3],
+        1 => [-0.0, 0.0, -0.0],
+        // Along n: the rotation drops it.
+        2 => [magnitude * n[0], magnitude * n[1], magnitude * n[2]],
+        // In the xz plane (in the tangent plane when n = ŷ), possibly on an axis.
+        3 => [magnitude, 0.0, 0.0],
+        4 => [0.0, 0.0, -magnitude],
+        _ => [
+            magnitude * s.signed(),
+            magnitude * s.signed(),
+            magnitude * s.signed(),
+        ],
+    };
+    let turning = match s.pick(3) {
+        0 => 0.0,
+        _ => limit * s.signed(),
+    };
+    let normal_old = match s.pick(3) {
+        0 => 0.0,
+        _ => normal_scale * (0.5 + s.unit()),
+    };
+    let sign = if s.pick(2) == 0 { 1.0 } else { -1.0 };
+    // Slips: none, along x or z only (along = 0 against an axis on the other one), or random of
+    // any size up to beyond sliding.
+    let size = limit / 1e5 * [1e-3, 0.1, 1.0, 3.0][s.pick(4) as usize];
+    let ds = match s.pick(6) {
+        0 => [0.0; 3],
+        1 => [size * s.signed(), 0.0, 0.0],
+        2 => [0.0, 0.0, size * s.signed()],
+        _ => [size * s.signed(), size * s.signed(), size * s.signed()],
+    };
+    let h = History {
+        alpha_max,
+        force,
+        turning,
+        normal_old,
+        sign,
+    };
+    (alpha, vn, eta, mu, n, ds, h)
+}
+
+#[test]
+fn batched_law_matches_the_scalar_one_bit_for_bit() {
+    let springs = Springs {
+        k1: 2.8e5,
+        k2: 2.8e5 / 0.81,
+        plastic: 1.0 - 0.81,
+        kt0: 1e5,
+    };
+    let mut s = Stream(0x2545_f491_4f6c_dd1d);
+    // How often each case came up: N ≤ 0, T = 0 without slip, T = 0 with slip, T along n,
+    // along = 0, N_old = 0, a slip reversal, a zero crossing while unloading, sliding.
+    let mut cases = [0u32; 9];
+    for _ in 0..20_000 {
+        let mut alpha = [0.0; LANES];
+        let mut vn = [0.0; LANES];
+        let mut eta = [0.0; LANES];
+        let mut mu = [0.0; LANES];
+        let mut n = [[0.0; 3]; LANES];
+        let mut ds = [[0.0; 3]; LANES];
+        let mut h = [History::FRESH; LANES];
+        for l in 0..LANES {
+            (alpha[l], vn[l], eta[l], mu[l], n[l], ds[l], h[l]) = random_contact(&mut s);
+        }
+        let mut batched = h;
+        let normal = contact_lanes(&springs, &alpha, &vn, &eta, &mu, &n, &ds, &mut batched);
+        for l in 0..LANES {
+            let mut scalar = h[l];
+            let elastic = normal_force(
+                springs.k1,
+                springs.k2,
+                springs.plastic,
+                alpha[l],
+                &mut scalar.alpha_max,
+            );
+            let nf = damped(elastic, eta[l], vn[l]);
+            tangential(&mut scalar, &n[l], &ds[l], nf, mu[l], springs.kt0);
+            assert_eq!(
+                (
+                    normal[l].to_bits(),
+                    scalar.store().map(f64::to_bits),
+                    batched[l].store().map(f64::to_bits)
+                ),
+                (
+                    nf.to_bits(),
+                    scalar.store().map(f64::to_bits),
+                    scalar.store().map(f64::to_bits)
+                ),
+                "lane {l}: {:?} {:?} {:?} {:?} gave {:?}, scalar {:?}",
+                alpha[l],
+                n[l],
+                ds[l],
+                h[l],
+                batched[l],
+                scalar
+            );
+            let t = h[l].force;
+            let t2 = t[0] * t[0] + t[1] * t[1] + t[2] * t[2];
+            let tn = t[0] * n[l][0] + t[1] * n[l][1] + t[2] * n[l][2];
+            let p = [
+                t[0] - tn * n[l][0],
+                t[1] - tn * n[l][1],
+                t[2] - tn * n[l][2],
+            ];
+            let p2 = p[0] * p[0] + p[1] * p[1] + p[2] * p[2];
+            let slip = ds[l] != [0.0; 3];
+            let fresh = !(t2 > 0.0 && p2 > 0.0);
+            let along = ds[l][0] * p[0] + ds[l][1] * p[1] + ds[l][2] * p[2];
+            let dir = 1.0f64.copysign(along);
+            let on = nf > 0.0;
+            let limit = mu[l] * nf;
+            let m = scalar.force.iter().map(|x| x * x).sum::<f64>().sqrt();
+            for (k, hit) in [
+                !on,
+                on && fresh && !slip,
+                on && fresh && slip,
+                t2 > 0.0 && p2 == 0.0,
+                on && !fresh && along == 0.0,
+                h[l].normal_old == 0.0,
+                on && !fresh && along != 0.0 && dir != h[l].sign && scalar.sign == dir,
+                on && !fresh && along != 0.0 && dir == h[l].sign && scalar.sign != dir,
+                on && limit > 0.0 && (m - limit).abs() <= 1e-12 * limit,
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                cases[k] += u32::from(hit);
+            }
+        }
+    }
+    println!("cases: {cases:?}");
+    assert!(
+        cases.iter().all(|&c| c >= 1000),
+        "a case rarely met: {cases:?}"
+    );
 }

@@ -280,6 +280,329 @@ fn cube_root(x: f64) -> f64 {
     (root_c * scale) * series
 }
 
+/// Contacts evaluated together by [`Lanes::evaluate`].
+pub const LANES: usize = 8;
+
+/// The spring constants of the normal and tangential laws (per step, shared by every lane).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Springs {
+    /// Loading stiffness K1 (N/m).
+    pub k1: f64,
+    /// Unloading stiffness K2 (N/m).
+    pub k2: f64,
+    /// `1 − K1/K2`.
+    pub plastic: f64,
+    /// Initial tangential stiffness K_T0 (N/m).
+    pub kt0: f64,
+}
+
+/// [`LANES`] contacts' inputs and histories as a structure of arrays: the force pass gathers
+/// contacts into it, [`Lanes::evaluate`] runs the whole contact law on every lane at once, stage
+/// by stage and without a branch, and the pass scatters the results. Lane by lane it does exactly
+/// the floating-point operations of [`normal_force`], [`damped`] and [`tangential`], so the
+/// results are the same bits (checked against them in `tests/dmd_contact.rs`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Lanes {
+    /// Overlap α (m).
+    pub alpha: [f64; LANES],
+    /// Normal velocity v_n (m/s) for the dashpot.
+    pub vn: [f64; LANES],
+    /// Dashpot coefficient η (0: none).
+    pub eta: [f64; LANES],
+    /// Friction coefficient μ.
+    pub mu: [f64; LANES],
+    /// Unit normal, by component.
+    pub n: [[f64; LANES]; 3],
+    /// Tangential displacement Δs, by component.
+    pub ds: [[f64; LANES]; 3],
+    /// History: α_max.
+    pub alpha_max: [f64; LANES],
+    /// History: T, by component.
+    pub t: [[f64; LANES]; 3],
+    /// History: T*.
+    pub turning: [f64; LANES],
+    /// History: N_old.
+    pub normal_old: [f64; LANES],
+    /// History: slip sign.
+    pub sign: [f64; LANES],
+    /// Result: the normal force N (damped).
+    pub normal: [f64; LANES],
+}
+
+/// `if c { a } else { b }` on three components.
+#[inline(always)]
+fn pick3(c: bool, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        if c { a[0] } else { b[0] },
+        if c { a[1] } else { b[1] },
+        if c { a[2] } else { b[2] },
+    ]
+}
+
+impl Lanes {
+    /// All lanes zero (a lane's values only matter once a contact has been gathered into it).
+    pub const ZERO: Lanes = Lanes {
+        alpha: [0.0; LANES],
+        vn: [0.0; LANES],
+        eta: [0.0; LANES],
+        mu: [0.0; LANES],
+        n: [[0.0; LANES]; 3],
+        ds: [[0.0; LANES]; 3],
+        alpha_max: [0.0; LANES],
+        t: [[0.0; LANES]; 3],
+        turning: [0.0; LANES],
+        normal_old: [0.0; LANES],
+        sign: [0.0; LANES],
+        normal: [0.0; LANES],
+    };
+
+    /// Puts a contact's inputs and history into lane `l`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn set(
+        &mut self,
+        l: usize,
+        alpha: f64,
+        vn: f64,
+        eta: f64,
+        mu: f64,
+        n: &[f64; 3],
+        ds: &[f64; 3],
+        h: &[f64; 7],
+    ) {
+        self.alpha[l] = alpha;
+        self.vn[l] = vn;
+        self.eta[l] = eta;
+        self.mu[l] = mu;
+        for a in 0..3 {
+            self.n[a][l] = n[a];
+            self.ds[a][l] = ds[a];
+            self.t[a][l] = h[1 + a];
+        }
+        self.alpha_max[l] = h[0];
+        self.turning[l] = h[4];
+        self.normal_old[l] = h[5];
+        self.sign[l] = h[6];
+    }
+
+    /// Lane `l`'s history in storage form (see [`History::load`]).
+    #[inline(always)]
+    pub fn history(&self, l: usize) -> [f64; 7] {
+        [
+            self.alpha_max[l],
+            self.t[0][l],
+            self.t[1][l],
+            self.t[2][l],
+            self.turning[l],
+            self.normal_old[l],
+            self.sign[l],
+        ]
+    }
+
+    /// Lane `l`'s tangential force T.
+    #[inline(always)]
+    pub fn force(&self, l: usize) -> [f64; 3] {
+        [self.t[0][l], self.t[1][l], self.t[2][l]]
+    }
+
+    /// The contact law on every lane: [`normal_force`] (updating α_max), [`damped`] (the result
+    /// in `normal`), then [`tangential`] (updating the history). Every case of the scalar law is
+    /// computed and the lane's own selected, stage by stage over all lanes, so the lanes' chains
+    /// (roots, divisions, the cube root) overlap instead of following each other.
+    pub fn evaluate(&mut self, s: &Springs) {
+        let kt0 = s.kt0;
+        // Normal force and dashpot.
+        for l in 0..LANES {
+            let alpha = self.alpha[l];
+            let amax = if alpha > self.alpha_max[l] {
+                alpha
+            } else {
+                self.alpha_max[l]
+            };
+            self.alpha_max[l] = amax;
+            let elastic = (s.k1 * alpha)
+                .min(s.k2 * (alpha - s.plastic * amax))
+                .max(0.0);
+            let eta = self.eta[l];
+            self.normal[l] = if eta == 0.0 {
+                elastic
+            } else {
+                (elastic - eta * self.vn[l]).max(0.0)
+            };
+        }
+        // T's in-plane part p, and |T|², |p|².
+        let (mut t2, mut p2) = ([0.0; LANES], [0.0; LANES]);
+        let mut p = [[0.0; LANES]; 3];
+        for l in 0..LANES {
+            let t = self.force(l);
+            let n = [self.n[0][l], self.n[1][l], self.n[2][l]];
+            t2[l] = dot(&t, &t);
+            let tn = dot(&t, &n);
+            let q = [t[0] - tn * n[0], t[1] - tn * n[1], t[2] - tn * n[2]];
+            for a in 0..3 {
+                p[a][l] = q[a];
+            }
+            p2[l] = dot(&q, &q);
+        }
+        let (mut rt, mut rp) = ([0.0; LANES], [0.0; LANES]);
+        for l in 0..LANES {
+            rt[l] = libm::sqrt(t2[l]);
+            rp[l] = libm::sqrt(p2[l]);
+        }
+        // The rotated magnitude and the axis; T zeroed where it was along n; the turning point
+        // scaled by N/N_old; the arguments of the one stiffness a lane needs.
+        let mut tmag = [0.0; LANES];
+        let mut axis = [[0.0; LANES]; 3];
+        let (mut turning1, mut turning2) = ([0.0; LANES], [0.0; LANES]);
+        let (mut along, mut dir) = ([0.0; LANES], [0.0; LANES]);
+        let (mut travelled, mut room) = ([0.0; LANES], [0.0; LANES]);
+        let mut limit = [0.0; LANES];
+        for l in 0..LANES {
+            let has = (t2[l] > 0.0) & (p2[l] > 0.0);
+            let zeroed = (t2[l] > 0.0) & !has;
+            let inv = 1.0 / rp[l];
+            tmag[l] = if has { rt[l] } else { 0.0 };
+            let ax = [
+                if has { p[0][l] * inv } else { 0.0 },
+                if has { p[1][l] * inv } else { 0.0 },
+                if has { p[2][l] * inv } else { 0.0 },
+            ];
+            for a in 0..3 {
+                axis[a][l] = ax[a];
+                self.t[a][l] = if zeroed { 0.0 } else { self.t[a][l] };
+            }
+            let normal = self.normal[l];
+            let nold = self.normal_old[l];
+            let tr = if nold > 0.0 {
+                self.turning[l] * (normal / nold)
+            } else {
+                self.turning[l]
+            };
+            turning1[l] = tr;
+            let lim = self.mu[l] * normal;
+            limit[l] = lim;
+            let sign = self.sign[l];
+            // Fresh (T = 0): a decreasing sign restarts loading from T* = 0.
+            let tr2 = if sign < 0.0 { 0.0 } else { tr };
+            turning2[l] = tr2;
+            let ds = [self.ds[0][l], self.ds[1][l], self.ds[2][l]];
+            let al = dot(&ds, &ax);
+            along[l] = al;
+            dir[l] = 1.0f64.copysign(al);
+            let fresh = tmag[l] == 0.0;
+            travelled[l] = if fresh { -tr2 } else { sign * (tmag[l] - tr) };
+            room[l] = if fresh { lim - tr2 } else { lim - sign * tr };
+        }
+        let mut k = [0.0; LANES];
+        for l in 0..LANES {
+            k[l] = stiffness(kt0, travelled[l], room[l]);
+        }
+        // T on both paths, selected; then |T|² for the sliding cap.
+        let mut t = [[0.0; LANES]; 3];
+        let (mut m2, mut turning3, mut sign3) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        for l in 0..LANES {
+            let (al, d, sign, tm) = (along[l], dir[l], self.sign[l], tmag[l]);
+            let ds = [self.ds[0][l], self.ds[1][l], self.ds[2][l]];
+            let reversal = (al != 0.0) & (d != sign);
+            let reversed = if limit[l] - d * tm > 0.0 { kt0 } else { 0.0 };
+            let kk = if al == 0.0 {
+                0.0
+            } else if reversal {
+                reversed
+            } else {
+                k[l]
+            };
+            let scalar = tm + kk * al;
+            let flip = scalar < 0.0;
+            let tr3 = if reversal { tm } else { turning1[l] };
+            let sg3 = if reversal { d } else { sign };
+            turning3[l] = if flip { -tr3 } else { tr3 };
+            sign3[l] = if flip { -sg3 } else { sg3 };
+            let c = scalar - kt0 * al;
+            let ax = [axis[0][l], axis[1][l], axis[2][l]];
+            let turned = [
+                kt0 * ds[0] + c * ax[0],
+                kt0 * ds[1] + c * ax[1],
+                kt0 * ds[2] + c * ax[2],
+            ];
+            let kf = k[l];
+            let fresh = [kf * ds[0], kf * ds[1], kf * ds[2]];
+            let f = pick3(tm == 0.0, fresh, turned);
+            for a in 0..3 {
+                t[a][l] = f[a];
+            }
+            m2[l] = dot(&f, &f);
+        }
+        let mut rm = [0.0; LANES];
+        for l in 0..LANES {
+            rm[l] = libm::sqrt(m2[l]);
+        }
+        for l in 0..LANES {
+            let normal = self.normal[l];
+            let lim = limit[l];
+            let scale = lim / rm[l];
+            let cap = m2[l] > lim * lim;
+            let f = [t[0][l], t[1][l], t[2][l]];
+            let capped = pick3(cap, [f[0] * scale, f[1] * scale, f[2] * scale], f);
+            let fresh = tmag[l] == 0.0;
+            let ds = [self.ds[0][l], self.ds[1][l], self.ds[2][l]];
+            let still = fresh & (dot(&ds, &ds) == 0.0);
+            let off = normal <= 0.0;
+            // N ≤ 0: T = 0; fresh without slip: T as rotated; else the new T.
+            let kept = pick3(still, self.force(l), capped);
+            let out = pick3(off, [0.0; 3], kept);
+            for (a, &v) in out.iter().enumerate() {
+                self.t[a][l] = v;
+            }
+            let sign = self.sign[l];
+            let (tr_new, sg_new) = if fresh {
+                (turning2[l], if sign < 0.0 { 1.0 } else { sign })
+            } else {
+                (turning3[l], sign3[l])
+            };
+            let moved = !off & !still;
+            self.turning[l] = if moved { tr_new } else { turning1[l] };
+            self.sign[l] = if moved { sg_new } else { sign };
+            self.normal_old[l] = normal;
+        }
+    }
+}
+
+/// The contact law on [`LANES`] contacts at once, through [`Lanes::evaluate`] (the force pass's
+/// batched law): for each lane, [`normal_force`] on `alpha` updating `h.alpha_max`, [`damped`]
+/// with `eta` and `vn`, then [`tangential`] with that normal force, `mu` and `n`, `ds`; returns
+/// the normal forces. The same bits as the scalar functions lane by lane.
+#[allow(clippy::too_many_arguments)]
+pub fn contact_lanes(
+    springs: &Springs,
+    alpha: &[f64; LANES],
+    vn: &[f64; LANES],
+    eta: &[f64; LANES],
+    mu: &[f64; LANES],
+    n: &[[f64; 3]; LANES],
+    ds: &[[f64; 3]; LANES],
+    h: &mut [History; LANES],
+) -> [f64; LANES] {
+    let mut lanes = Lanes::ZERO;
+    for l in 0..LANES {
+        lanes.set(
+            l,
+            alpha[l],
+            vn[l],
+            eta[l],
+            mu[l],
+            &n[l],
+            &ds[l],
+            &h[l].store(),
+        );
+    }
+    lanes.evaluate(springs);
+    for (l, h) in h.iter_mut().enumerate() {
+        *h = History::load(&lanes.history(l));
+    }
+    lanes.normal
+}
+
 /// Elastic energy of the tangential spring, `|T|²/(2 K_T0)` (J): exact for the linear part of the
 /// law, an estimate once K_T has softened.
 #[inline]

@@ -22,7 +22,7 @@
 //! Every touching decision goes through one predicate ([`overlap`] and its inlined twin in
 //! [`forces`]), so the capacity check and the force pass agree to the bit.
 
-use super::contact::{self, History};
+use super::contact::{History, Lanes, Springs, LANES};
 use crate::grid::NeighbourGrid;
 use crate::{Error, World};
 
@@ -352,10 +352,76 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// Partner index of a floor contact in a [`Batch`].
+const FLOOR: u32 = u32::MAX;
+
+/// Contacts gathered by the force pass, evaluated together once [`LANES`] are in (or at the end):
+/// the law's lanes and, per lane, particle i, partner j ([`FLOOR`] for the floor) and the slot
+/// its history goes to.
+struct Batch {
+    lanes: Lanes,
+    i: [u32; LANES],
+    j: [u32; LANES],
+    slot: [u32; LANES],
+    len: usize,
+}
+
+impl Batch {
+    /// Evaluates the gathered lanes and scatters them in gathering order: i's sums gain f and
+    /// the torque, the partner's lose f and gain the torque (the floor has no sums), the history
+    /// goes to the contact's new slot (the floor's to i's floor history).
+    #[inline(never)]
+    fn flush(
+        &mut self,
+        springs: &Springs,
+        r: f64,
+        sums: &mut [[f64; 6]],
+        next_history: &mut [[f64; 7]],
+        floor_history: &mut [[f64; 7]],
+    ) {
+        let b = &mut self.lanes;
+        b.evaluate(springs);
+        for l in 0..self.len {
+            let t = b.force(l);
+            let normal = b.normal[l];
+            let n = [b.n[0][l], b.n[1][l], b.n[2][l]];
+            let f = [
+                t[0] - normal * n[0],
+                t[1] - normal * n[1],
+                t[2] - normal * n[2],
+            ];
+            let rn = [r * n[0], r * n[1], r * n[2]];
+            let tq = cross(&rn, &t);
+            let si = &mut sums[self.i[l] as usize];
+            for a in 0..3 {
+                si[a] += f[a];
+                si[3 + a] += tq[a];
+            }
+            let j = self.j[l];
+            if j == FLOOR {
+                floor_history[self.i[l] as usize] = b.history(l);
+            } else {
+                let sj = &mut sums[j as usize];
+                for a in 0..3 {
+                    sj[a] -= f[a];
+                    sj[3 + a] += tq[a];
+                }
+                next_history[self.slot[l] as usize] = b.history(l);
+            }
+        }
+        self.len = 0;
+    }
+}
+
 /// Forces and torques at `pos` from the contacts among the listed pairs (lists covering `pos`,
 /// slots checked by [`Neighbours::cover`]), with the slip `v_rel · slip_dt` from the velocities
 /// in `half`, summed into `sums` (which the caller has zeroed); writes the new contact slots and
 /// swaps them in. Cannot fail.
+///
+/// The contacts are found in the fixed order (particle i, its partners ascending, then its
+/// floor contact), gathered [`LANES`] at a time and evaluated together ([`Lanes::evaluate`]),
+/// then added to the sums in that same order: each sum receives the same terms in the same
+/// order as one contact after the other would give it.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn forces(
     law: &Law,
@@ -371,14 +437,23 @@ pub(crate) fn forces(
     let r = w.radius();
     let cut = touch2(w);
     let cap = c.capacity;
+    let springs = Springs {
+        k1: law.k1,
+        k2: law.k2,
+        plastic: law.plastic,
+        kt0: law.kt0,
+    };
+    let mut batch = Batch {
+        lanes: Lanes::ZERO,
+        i: [0; LANES],
+        j: [0; LANES],
+        slot: [0; LANES],
+        len: 0,
+    };
     let mut at = 0usize;
     for i in 0..pos.len() {
-        // i's own sums are kept in registers over its contacts (every partner j > i, so no
-        // contact of this loop writes them).
         let (pi, hi) = (pos[i], half[i]);
         let (vi, oi) = ([hi[0], hi[1], hi[2]], [hi[3], hi[4], hi[5]]);
-        let si = sums[i];
-        let (mut fi, mut ti) = ([si[0], si[1], si[2]], [si[3], si[4], si[5]]);
         // i's slots, sliced once (one bounds check per particle, not per contact).
         let old = c.count[i] as usize;
         let base = c.start[i] as usize;
@@ -387,7 +462,6 @@ pub(crate) fn forces(
         // The new slots follow the previous particle's: at ≤ i·capacity, so they fit.
         c.next_start[i] = at as u32;
         let next_partner = &mut c.next_partner[at..at + cap];
-        let next_history = &mut c.next_history[at..at + cap];
         let (mut from, mut k) = (0usize, 0usize);
         for &j in nb.of(i) {
             let j = j as usize;
@@ -405,10 +479,10 @@ pub(crate) fn forces(
             while from < old && (old_partner[from] as usize) < j {
                 from += 1;
             }
-            let mut h = if from < old && old_partner[from] as usize == j {
-                History::load(&old_history[from])
+            let h = if from < old && old_partner[from] as usize == j {
+                old_history[from]
             } else {
-                History::FRESH
+                History::FRESH.store()
             };
             let n = if dist > 0.0 {
                 let inv = 1.0 / dist;
@@ -416,8 +490,6 @@ pub(crate) fn forces(
             } else {
                 [0.0, 1.0, 0.0]
             };
-            let elastic =
-                contact::normal_force(law.k1, law.k2, law.plastic, alpha, &mut h.alpha_max);
             let hj = &half[j];
             let vj = [hj[0], hj[1], hj[2]];
             let spin = {
@@ -426,7 +498,6 @@ pub(crate) fn forces(
             };
             let dv = [vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]];
             let vn = dot(&dv, &n);
-            let normal = contact::damped(elastic, law.eta_pair, vn);
             // The tangential part of v_rel = dv − R (ω_i + ω_j) × n: the spin term is already
             // in the tangent plane, so only dv loses its normal part.
             let ds = [
@@ -434,63 +505,64 @@ pub(crate) fn forces(
                 (dv[1] - vn * n[1] - r * spin[1]) * slip_dt,
                 (dv[2] - vn * n[2] - r * spin[2]) * slip_dt,
             ];
-            contact::tangential(&mut h, &n, &ds, normal, law.mu, law.kt0);
-            let t = h.force;
-            let f = [
-                t[0] - normal * n[0],
-                t[1] - normal * n[1],
-                t[2] - normal * n[2],
-            ];
-            let rn = [r * n[0], r * n[1], r * n[2]];
-            let tq = cross(&rn, &t);
-            let sj = &mut sums[j];
-            for a in 0..3 {
-                fi[a] += f[a];
-                sj[a] -= f[a];
-                ti[a] += tq[a];
-                sj[3 + a] += tq[a];
+            let l = batch.len;
+            batch
+                .lanes
+                .set(l, alpha, vn, law.eta_pair, law.mu, &n, &ds, &h);
+            batch.i[l] = i as u32;
+            batch.j[l] = j as u32;
+            batch.slot[l] = (at + k) as u32;
+            batch.len = l + 1;
+            if batch.len == LANES {
+                batch.flush(&springs, r, sums, c.next_history, c.floor);
             }
-            next_history[k] = h.store();
             next_partner[k] = j as u32;
             k += 1;
         }
         c.count[i] = k as u32;
         at += k;
 
-        // The floor: a sphere of infinite mass and radius below i, n = −ŷ.
-        let alpha = r - (pos[i][1] - floor.height);
+        // The floor: a sphere of infinite mass and radius below i, n = −ŷ; the slip and the
+        // normal velocity as v_rel = ẏ_f ŷ − v_i − R ω_i × n gives them.
+        let alpha = r - (pi[1] - floor.height);
         if alpha > 0.0 {
-            let mut h = if c.floor_on[i] == 1 {
-                History::load(&c.floor[i])
+            let h = if c.floor_on[i] == 1 {
+                c.floor[i]
             } else {
-                History::FRESH
+                History::FRESH.store()
             };
             let n = [0.0, -1.0, 0.0];
-            let elastic =
-                contact::normal_force(law.k1, law.k2, law.plastic, alpha, &mut h.alpha_max);
             let spin = cross(&oi, &n);
             let rel = [
                 -vi[0] - r * spin[0],
                 floor.velocity - vi[1] - r * spin[1],
                 -vi[2] - r * spin[2],
             ];
-            let normal = contact::damped(elastic, law.eta_floor, vi[1] - floor.velocity);
             let ds = [rel[0] * slip_dt, 0.0, rel[2] * slip_dt];
-            contact::tangential(&mut h, &n, &ds, normal, law.mu_floor, law.kt0);
-            let t = h.force;
-            let tq = cross(&[0.0, -r, 0.0], &t);
-            fi[0] += t[0];
-            fi[1] += t[1] + normal;
-            fi[2] += t[2];
-            for a in 0..3 {
-                ti[a] += tq[a];
+            let l = batch.len;
+            batch.lanes.set(
+                l,
+                alpha,
+                vi[1] - floor.velocity,
+                law.eta_floor,
+                law.mu_floor,
+                &n,
+                &ds,
+                &h,
+            );
+            batch.i[l] = i as u32;
+            batch.j[l] = FLOOR;
+            batch.len = l + 1;
+            if batch.len == LANES {
+                batch.flush(&springs, r, sums, c.next_history, c.floor);
             }
-            c.floor[i] = h.store();
             c.floor_on[i] = 1;
         } else {
             c.floor_on[i] = 0;
         }
-        sums[i] = [fi[0], fi[1], fi[2], ti[0], ti[1], ti[2]];
+    }
+    if batch.len > 0 {
+        batch.flush(&springs, r, sums, c.next_history, c.floor);
     }
     core::mem::swap(&mut c.start, &mut c.next_start);
     core::mem::swap(&mut c.partner, &mut c.next_partner);
