@@ -204,17 +204,17 @@ pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu:
 
 /// `K_T0 (1 − travelled/room)^(1/3)`, base clamped to [0, 1]; `room ≤ 0` is full sliding.
 /// Branch-free: the root is always taken (of 1 where the base is 0 or undefined) and the result
-/// selected.
+/// selected (+0 where not positive).
 #[inline]
 fn stiffness(kt0: f64, travelled: f64, room: f64) -> f64 {
     let base = (1.0 - travelled / room).clamp(0.0, 1.0);
     let positive = (base > 0.0) & (room > 0.0);
-    let root = cube_root(if positive { base } else { 1.0 });
-    if positive {
-        kt0 * root
-    } else {
-        0.0
-    }
+    // The selects on the bits, so that LLVM keeps them selects (not a branch around the root).
+    let mask = u64::from(positive).wrapping_neg();
+    let root = cube_root(f64::from_bits(
+        (base.to_bits() & mask) | (1.0f64.to_bits() & !mask),
+    ));
+    f64::from_bits((kt0 * root).to_bits() & mask)
 }
 
 /// Cells per factor of 2 of the cube-root table.
@@ -280,8 +280,12 @@ fn cube_root(x: f64) -> f64 {
     (root_c * scale) * series
 }
 
-/// Contacts evaluated together by [`Lanes::evaluate`].
+/// Contacts evaluated together, stage by stage, by [`Lanes::evaluate`] (a block).
 pub const LANES: usize = 8;
+
+/// Contacts a [`Lanes`] holds: a multiple of [`LANES`], and room for a particle's 64 pair
+/// contacts (the most [`crate::dmd::DmdConfig::contact_capacity`] allows) and its floor contact.
+pub(crate) const BATCH: usize = 96;
 
 /// The spring constants of the normal and tangential laws (per step, shared by every lane).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -296,7 +300,7 @@ pub struct Springs {
     pub kt0: f64,
 }
 
-/// [`LANES`] contacts' inputs and histories as a structure of arrays: the force pass gathers
+/// [`BATCH`] contacts' inputs and histories as a structure of arrays: the force pass gathers
 /// contacts into it, [`Lanes::evaluate`] runs the whole contact law on every lane at once, stage
 /// by stage and without a branch, and the pass scatters the results. Lane by lane it does exactly
 /// the floating-point operations of [`normal_force`], [`damped`] and [`tangential`], so the
@@ -304,29 +308,29 @@ pub struct Springs {
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Lanes {
     /// Overlap α (m).
-    pub alpha: [f64; LANES],
+    pub alpha: [f64; BATCH],
     /// Normal velocity v_n (m/s) for the dashpot.
-    pub vn: [f64; LANES],
+    pub vn: [f64; BATCH],
     /// Dashpot coefficient η (0: none).
-    pub eta: [f64; LANES],
+    pub eta: [f64; BATCH],
     /// Friction coefficient μ.
-    pub mu: [f64; LANES],
+    pub mu: [f64; BATCH],
     /// Unit normal, by component.
-    pub n: [[f64; LANES]; 3],
+    pub n: [[f64; BATCH]; 3],
     /// Tangential displacement Δs, by component.
-    pub ds: [[f64; LANES]; 3],
+    pub ds: [[f64; BATCH]; 3],
     /// History: α_max.
-    pub alpha_max: [f64; LANES],
+    pub alpha_max: [f64; BATCH],
     /// History: T, by component.
-    pub t: [[f64; LANES]; 3],
+    pub t: [[f64; BATCH]; 3],
     /// History: T*.
-    pub turning: [f64; LANES],
+    pub turning: [f64; BATCH],
     /// History: N_old.
-    pub normal_old: [f64; LANES],
+    pub normal_old: [f64; BATCH],
     /// History: slip sign.
-    pub sign: [f64; LANES],
+    pub sign: [f64; BATCH],
     /// Result: the normal force N (damped).
-    pub normal: [f64; LANES],
+    pub normal: [f64; BATCH],
 }
 
 /// `if c { a } else { b }` on three components.
@@ -342,18 +346,18 @@ fn pick3(c: bool, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 impl Lanes {
     /// All lanes zero (a lane's values only matter once a contact has been gathered into it).
     pub const ZERO: Lanes = Lanes {
-        alpha: [0.0; LANES],
-        vn: [0.0; LANES],
-        eta: [0.0; LANES],
-        mu: [0.0; LANES],
-        n: [[0.0; LANES]; 3],
-        ds: [[0.0; LANES]; 3],
-        alpha_max: [0.0; LANES],
-        t: [[0.0; LANES]; 3],
-        turning: [0.0; LANES],
-        normal_old: [0.0; LANES],
-        sign: [0.0; LANES],
-        normal: [0.0; LANES],
+        alpha: [0.0; BATCH],
+        vn: [0.0; BATCH],
+        eta: [0.0; BATCH],
+        mu: [0.0; BATCH],
+        n: [[0.0; BATCH]; 3],
+        ds: [[0.0; BATCH]; 3],
+        alpha_max: [0.0; BATCH],
+        t: [[0.0; BATCH]; 3],
+        turning: [0.0; BATCH],
+        normal_old: [0.0; BATCH],
+        sign: [0.0; BATCH],
+        normal: [0.0; BATCH],
     };
 
     /// Puts a contact's inputs and history into lane `l`.
@@ -405,37 +409,45 @@ impl Lanes {
         [self.t[0][l], self.t[1][l], self.t[2][l]]
     }
 
-    /// The contact law on every lane: [`normal_force`] (updating α_max), [`damped`] (the result
+    /// The contact law on the first `len` lanes (rounded up to whole blocks): [`normal_force`] (updating α_max), [`damped`] (the result
     /// in `normal`), then [`tangential`] (updating the history). Every case of the scalar law is
     /// computed and the lane's own selected, stage by stage over all lanes, so the lanes' chains
     /// (roots, divisions, the cube root) overlap instead of following each other.
-    pub fn evaluate(&mut self, s: &Springs) {
+    pub fn evaluate(&mut self, s: &Springs, len: usize) {
+        for block in 0..len.div_ceil(LANES).min(BATCH / LANES) {
+            self.block(s, block * LANES);
+        }
+    }
+
+    /// [`Lanes::evaluate`] on the lanes `o .. o + LANES`.
+    #[inline(always)]
+    fn block(&mut self, s: &Springs, o: usize) {
         let kt0 = s.kt0;
         // Normal force and dashpot.
         for l in 0..LANES {
-            let alpha = self.alpha[l];
-            let amax = if alpha > self.alpha_max[l] {
+            let alpha = self.alpha[o + l];
+            let amax = if alpha > self.alpha_max[o + l] {
                 alpha
             } else {
-                self.alpha_max[l]
+                self.alpha_max[o + l]
             };
-            self.alpha_max[l] = amax;
+            self.alpha_max[o + l] = amax;
             let elastic = (s.k1 * alpha)
                 .min(s.k2 * (alpha - s.plastic * amax))
                 .max(0.0);
-            let eta = self.eta[l];
-            self.normal[l] = if eta == 0.0 {
+            let eta = self.eta[o + l];
+            self.normal[o + l] = if eta == 0.0 {
                 elastic
             } else {
-                (elastic - eta * self.vn[l]).max(0.0)
+                (elastic - eta * self.vn[o + l]).max(0.0)
             };
         }
         // T's in-plane part p, and |T|², |p|².
         let (mut t2, mut p2) = ([0.0; LANES], [0.0; LANES]);
         let mut p = [[0.0; LANES]; 3];
         for l in 0..LANES {
-            let t = self.force(l);
-            let n = [self.n[0][l], self.n[1][l], self.n[2][l]];
+            let t = self.force(o + l);
+            let n = [self.n[0][o + l], self.n[1][o + l], self.n[2][o + l]];
             t2[l] = dot(&t, &t);
             let tn = dot(&t, &n);
             let q = [t[0] - tn * n[0], t[1] - tn * n[1], t[2] - tn * n[2]];
@@ -469,23 +481,23 @@ impl Lanes {
             ];
             for a in 0..3 {
                 axis[a][l] = ax[a];
-                self.t[a][l] = if zeroed { 0.0 } else { self.t[a][l] };
+                self.t[a][o + l] = if zeroed { 0.0 } else { self.t[a][o + l] };
             }
-            let normal = self.normal[l];
-            let nold = self.normal_old[l];
+            let normal = self.normal[o + l];
+            let nold = self.normal_old[o + l];
             let tr = if nold > 0.0 {
-                self.turning[l] * (normal / nold)
+                self.turning[o + l] * (normal / nold)
             } else {
-                self.turning[l]
+                self.turning[o + l]
             };
             turning1[l] = tr;
-            let lim = self.mu[l] * normal;
+            let lim = self.mu[o + l] * normal;
             limit[l] = lim;
-            let sign = self.sign[l];
+            let sign = self.sign[o + l];
             // Fresh (T = 0): a decreasing sign restarts loading from T* = 0.
             let tr2 = if sign < 0.0 { 0.0 } else { tr };
             turning2[l] = tr2;
-            let ds = [self.ds[0][l], self.ds[1][l], self.ds[2][l]];
+            let ds = [self.ds[0][o + l], self.ds[1][o + l], self.ds[2][o + l]];
             let al = dot(&ds, &ax);
             along[l] = al;
             dir[l] = 1.0f64.copysign(al);
@@ -501,8 +513,8 @@ impl Lanes {
         let mut t = [[0.0; LANES]; 3];
         let (mut m2, mut turning3, mut sign3) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
         for l in 0..LANES {
-            let (al, d, sign, tm) = (along[l], dir[l], self.sign[l], tmag[l]);
-            let ds = [self.ds[0][l], self.ds[1][l], self.ds[2][l]];
+            let (al, d, sign, tm) = (along[l], dir[l], self.sign[o + l], tmag[l]);
+            let ds = [self.ds[0][o + l], self.ds[1][o + l], self.ds[2][o + l]];
             let reversal = (al != 0.0) & (d != sign);
             let reversed = if limit[l] - d * tm > 0.0 { kt0 } else { 0.0 };
             let kk = if al == 0.0 {
@@ -538,32 +550,32 @@ impl Lanes {
             rm[l] = libm::sqrt(m2[l]);
         }
         for l in 0..LANES {
-            let normal = self.normal[l];
+            let normal = self.normal[o + l];
             let lim = limit[l];
             let scale = lim / rm[l];
             let cap = m2[l] > lim * lim;
             let f = [t[0][l], t[1][l], t[2][l]];
             let capped = pick3(cap, [f[0] * scale, f[1] * scale, f[2] * scale], f);
             let fresh = tmag[l] == 0.0;
-            let ds = [self.ds[0][l], self.ds[1][l], self.ds[2][l]];
+            let ds = [self.ds[0][o + l], self.ds[1][o + l], self.ds[2][o + l]];
             let still = fresh & (dot(&ds, &ds) == 0.0);
             let off = normal <= 0.0;
             // N ≤ 0: T = 0; fresh without slip: T as rotated; else the new T.
-            let kept = pick3(still, self.force(l), capped);
+            let kept = pick3(still, self.force(o + l), capped);
             let out = pick3(off, [0.0; 3], kept);
             for (a, &v) in out.iter().enumerate() {
-                self.t[a][l] = v;
+                self.t[a][o + l] = v;
             }
-            let sign = self.sign[l];
+            let sign = self.sign[o + l];
             let (tr_new, sg_new) = if fresh {
                 (turning2[l], if sign < 0.0 { 1.0 } else { sign })
             } else {
                 (turning3[l], sign3[l])
             };
             let moved = !off & !still;
-            self.turning[l] = if moved { tr_new } else { turning1[l] };
-            self.sign[l] = if moved { sg_new } else { sign };
-            self.normal_old[l] = normal;
+            self.turning[o + l] = if moved { tr_new } else { turning1[l] };
+            self.sign[o + l] = if moved { sg_new } else { sign };
+            self.normal_old[o + l] = normal;
         }
     }
 }
@@ -583,10 +595,12 @@ pub fn contact_lanes(
     ds: &[[f64; 3]; LANES],
     h: &mut [History; LANES],
 ) -> [f64; LANES] {
+    // In the last block of a full batch, so that the blocks' offsets are exercised too.
+    let o = BATCH - LANES;
     let mut lanes = Lanes::ZERO;
     for l in 0..LANES {
         lanes.set(
-            l,
+            o + l,
             alpha[l],
             vn[l],
             eta[l],
@@ -596,11 +610,11 @@ pub fn contact_lanes(
             &h[l].store(),
         );
     }
-    lanes.evaluate(springs);
+    lanes.evaluate(springs, BATCH);
     for (l, h) in h.iter_mut().enumerate() {
-        *h = History::load(&lanes.history(l));
+        *h = History::load(&lanes.history(o + l));
     }
-    lanes.normal
+    core::array::from_fn(|l| lanes.normal[o + l])
 }
 
 /// Elastic energy of the tangential spring, `|T|²/(2 K_T0)` (J): exact for the linear part of the

@@ -22,7 +22,7 @@
 //! Every touching decision goes through one predicate ([`overlap`] and its inlined twin in
 //! [`forces`]), so the capacity check and the force pass agree to the bit.
 
-use super::contact::{History, Lanes, Springs, LANES};
+use super::contact::{Lanes, Springs, BATCH};
 use crate::grid::NeighbourGrid;
 use crate::{Error, World};
 
@@ -355,33 +355,91 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 /// Partner index of a floor contact in a [`Batch`].
 const FLOOR: u32 = u32::MAX;
 
-/// Contacts gathered by the force pass, evaluated together once [`LANES`] are in (or at the end):
-/// the law's lanes and, per lane, particle i, partner j ([`FLOOR`] for the floor) and the slot
-/// its history goes to.
+/// The history a contact starts from, in storage form.
+const FRESH: [f64; 7] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+
+/// Contacts gathered by the force pass, evaluated together when the next particle's might not
+/// fit (or at the end): the law's lanes and, per lane, particle i, partner j ([`FLOOR`] for the
+/// floor) and the slot its history goes to.
 struct Batch {
     lanes: Lanes,
-    i: [u32; LANES],
-    j: [u32; LANES],
-    slot: [u32; LANES],
+    i: [u32; BATCH],
+    j: [u32; BATCH],
+    slot: [u32; BATCH],
+    /// A pair's separation r_j − r_i (minimum image) and its length.
+    s: [[f64; BATCH]; 3],
+    dist: [f64; BATCH],
+    /// A pair's old history slot, `u32::MAX` for a new contact.
+    src: [u32; BATCH],
     len: usize,
+}
+
+/// What the force pass reads besides a batch: the half-step velocities, the old histories and
+/// the constants of the pair contacts.
+struct Scene<'a> {
+    half: &'a [[f64; 6]],
+    history: &'a [[f64; 7]],
+    springs: Springs,
+    r: f64,
+    slip_dt: f64,
+    eta: f64,
+    mu: f64,
 }
 
 impl Batch {
     /// Evaluates the gathered lanes and scatters them in gathering order: i's sums gain f and
     /// the torque, the partner's lose f and gain the torque (the floor has no sums), the history
-    /// goes to the contact's new slot (the floor's to i's floor history).
+    /// and partner go to the contact's new slot (the floor's history to i's floor history).
     #[inline(never)]
     fn flush(
         &mut self,
-        springs: &Springs,
-        r: f64,
+        scene: &Scene<'_>,
         sums: &mut [[f64; 6]],
+        next_partner: &mut [u32],
         next_history: &mut [[f64; 7]],
         floor_history: &mut [[f64; 7]],
     ) {
+        let len = self.len.min(BATCH);
+        let r = scene.r;
+        let last = scene.history.len() - 1;
+        // The pairs' histories, normals and slips (the floor's were set when gathered).
+        for l in 0..len {
+            let j = self.j[l];
+            if j == FLOOR {
+                continue;
+            }
+            let src = self.src[l];
+            let stored = &scene.history[(src as usize).min(last)];
+            let fresh = src == u32::MAX;
+            let h: [f64; 7] = core::array::from_fn(|a| if fresh { FRESH[a] } else { stored[a] });
+            let (s, dist) = ([self.s[0][l], self.s[1][l], self.s[2][l]], self.dist[l]);
+            let n = if dist > 0.0 {
+                let inv = 1.0 / dist;
+                [s[0] * inv, s[1] * inv, s[2] * inv]
+            } else {
+                [0.0, 1.0, 0.0]
+            };
+            let (hi, hj) = (&scene.half[self.i[l] as usize], &scene.half[j as usize]);
+            let spin = {
+                let o = [hi[3] + hj[3], hi[4] + hj[4], hi[5] + hj[5]];
+                cross(&o, &n)
+            };
+            let dv = [hj[0] - hi[0], hj[1] - hi[1], hj[2] - hi[2]];
+            let vn = dot(&dv, &n);
+            // The tangential part of v_rel = dv − R (ω_i + ω_j) × n: the spin term is already
+            // in the tangent plane, so only dv loses its normal part.
+            let ds = [
+                (dv[0] - vn * n[0] - r * spin[0]) * scene.slip_dt,
+                (dv[1] - vn * n[1] - r * spin[1]) * scene.slip_dt,
+                (dv[2] - vn * n[2] - r * spin[2]) * scene.slip_dt,
+            ];
+            let alpha = self.lanes.alpha[l];
+            self.lanes
+                .set(l, alpha, vn, scene.eta, scene.mu, &n, &ds, &h);
+        }
         let b = &mut self.lanes;
-        b.evaluate(springs);
-        for l in 0..self.len {
+        b.evaluate(&scene.springs, len);
+        for l in 0..len {
             let t = b.force(l);
             let normal = b.normal[l];
             let n = [b.n[0][l], b.n[1][l], b.n[2][l]];
@@ -406,7 +464,9 @@ impl Batch {
                     sj[a] -= f[a];
                     sj[3 + a] += tq[a];
                 }
-                next_history[self.slot[l] as usize] = b.history(l);
+                let slot = self.slot[l] as usize;
+                next_history[slot] = b.history(l);
+                next_partner[slot] = j;
             }
         }
         self.len = 0;
@@ -419,9 +479,10 @@ impl Batch {
 /// swaps them in. Cannot fail.
 ///
 /// The contacts are found in the fixed order (particle i, its partners ascending, then its
-/// floor contact), gathered [`LANES`] at a time and evaluated together ([`Lanes::evaluate`]),
-/// then added to the sums in that same order: each sum receives the same terms in the same
-/// order as one contact after the other would give it.
+/// floor contact) and gathered without a branch (every list entry is written to the next lane,
+/// which only a touching one keeps), evaluated together ([`Lanes::evaluate`]), then added to
+/// the sums in that same order: each sum receives the same terms in the same order as one
+/// contact after the other would give it.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn forces(
     law: &Law,
@@ -436,89 +497,93 @@ pub(crate) fn forces(
     let w = &law.world;
     let r = w.radius();
     let cut = touch2(w);
-    let cap = c.capacity;
+    // The most pair contacts a particle can have (checked by `cover`), and its floor contact.
+    let per_particle = c.capacity.min(BATCH - 1) + 1;
+    // The last slot (the slot arrays are never empty).
+    let last = c.partner.len() - 1;
+    let partners = &*c.partner;
     let springs = Springs {
         k1: law.k1,
         k2: law.k2,
         plastic: law.plastic,
         kt0: law.kt0,
     };
+    let scene = Scene {
+        half,
+        history: c.history,
+        springs,
+        r,
+        slip_dt,
+        eta: law.eta_pair,
+        mu: law.mu,
+    };
     let mut batch = Batch {
         lanes: Lanes::ZERO,
-        i: [0; LANES],
-        j: [0; LANES],
-        slot: [0; LANES],
+        i: [0; BATCH],
+        j: [0; BATCH],
+        slot: [0; BATCH],
+        s: [[0.0; BATCH]; 3],
+        dist: [0.0; BATCH],
+        src: [0; BATCH],
         len: 0,
     };
     let mut at = 0usize;
     for i in 0..pos.len() {
+        if batch.len + per_particle > BATCH {
+            batch.flush(&scene, sums, c.next_partner, c.next_history, c.floor);
+        }
         let (pi, hi) = (pos[i], half[i]);
         let (vi, oi) = ([hi[0], hi[1], hi[2]], [hi[3], hi[4], hi[5]]);
         // i's slots, sliced once (one bounds check per particle, not per contact).
         let old = c.count[i] as usize;
         let base = c.start[i] as usize;
-        let (old_partner, old_history) =
-            (&c.partner[base..base + old], &c.history[base..base + old]);
         // The new slots follow the previous particle's: at ≤ i·capacity, so they fit.
         c.next_start[i] = at as u32;
-        let next_partner = &mut c.next_partner[at..at + cap];
         let (mut from, mut k) = (0usize, 0usize);
+        let mut len = batch.len;
         for &j in nb.of(i) {
-            let j = j as usize;
-            let s = separation(w, &pi, &pos[j]);
+            let s = separation(w, &pi, &pos[j as usize]);
             let r2 = dot(&s, &s);
-            if r2 >= cut {
-                continue;
-            }
             let dist = libm::sqrt(r2);
             let alpha = w.diameter - dist;
-            if alpha <= 0.0 {
-                continue;
-            }
-            // Both the list and the old slots ascend by partner: merge.
-            while from < old && (old_partner[from] as usize) < j {
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            let touching = !(r2 >= cut) & (alpha > 0.0);
+            // Both the list and the old slots ascend by partner: merge (an old partner is
+            // normally on the list, so the skip loop hardly ever runs).
+            // Reads are clamped into the arrays and the results selected, so that neither
+            // whether a partner is an old one nor whether old slots are left is a branch.
+            let partner_at = |from: usize| {
+                let p = partners[(base + from).min(last)];
+                if from < old {
+                    p
+                } else {
+                    u32::MAX
+                }
+            };
+            let mut cur = partner_at(from);
+            while cur < j {
                 from += 1;
+                cur = partner_at(from);
             }
-            let h = if from < old && old_partner[from] as usize == j {
-                old_history[from]
+            let found = cur == j;
+            batch.src[len] = if found {
+                (base + from) as u32
             } else {
-                History::FRESH.store()
+                u32::MAX
             };
-            let n = if dist > 0.0 {
-                let inv = 1.0 / dist;
-                [s[0] * inv, s[1] * inv, s[2] * inv]
-            } else {
-                [0.0, 1.0, 0.0]
-            };
-            let hj = &half[j];
-            let vj = [hj[0], hj[1], hj[2]];
-            let spin = {
-                let o = [oi[0] + hj[3], oi[1] + hj[4], oi[2] + hj[5]];
-                cross(&o, &n)
-            };
-            let dv = [vj[0] - vi[0], vj[1] - vi[1], vj[2] - vi[2]];
-            let vn = dot(&dv, &n);
-            // The tangential part of v_rel = dv − R (ω_i + ω_j) × n: the spin term is already
-            // in the tangent plane, so only dv loses its normal part.
-            let ds = [
-                (dv[0] - vn * n[0] - r * spin[0]) * slip_dt,
-                (dv[1] - vn * n[1] - r * spin[1]) * slip_dt,
-                (dv[2] - vn * n[2] - r * spin[2]) * slip_dt,
-            ];
-            let l = batch.len;
-            batch
-                .lanes
-                .set(l, alpha, vn, law.eta_pair, law.mu, &n, &ds, &h);
-            batch.i[l] = i as u32;
-            batch.j[l] = j as u32;
-            batch.slot[l] = (at + k) as u32;
-            batch.len = l + 1;
-            if batch.len == LANES {
-                batch.flush(&springs, r, sums, c.next_history, c.floor);
+            from += usize::from(found);
+            for (a, &x) in s.iter().enumerate() {
+                batch.s[a][len] = x;
             }
-            next_partner[k] = j as u32;
-            k += 1;
+            batch.dist[len] = dist;
+            batch.lanes.alpha[len] = alpha;
+            batch.i[len] = i as u32;
+            batch.j[len] = j;
+            batch.slot[len] = (at + k) as u32;
+            len += usize::from(touching);
+            k += usize::from(touching);
         }
+        batch.len = len;
         c.count[i] = k as u32;
         at += k;
 
@@ -529,7 +594,7 @@ pub(crate) fn forces(
             let h = if c.floor_on[i] == 1 {
                 c.floor[i]
             } else {
-                History::FRESH.store()
+                FRESH
             };
             let n = [0.0, -1.0, 0.0];
             let spin = cross(&oi, &n);
@@ -539,9 +604,8 @@ pub(crate) fn forces(
                 -vi[2] - r * spin[2],
             ];
             let ds = [rel[0] * slip_dt, 0.0, rel[2] * slip_dt];
-            let l = batch.len;
             batch.lanes.set(
-                l,
+                len,
                 alpha,
                 vi[1] - floor.velocity,
                 law.eta_floor,
@@ -550,20 +614,15 @@ pub(crate) fn forces(
                 &ds,
                 &h,
             );
-            batch.i[l] = i as u32;
-            batch.j[l] = FLOOR;
-            batch.len = l + 1;
-            if batch.len == LANES {
-                batch.flush(&springs, r, sums, c.next_history, c.floor);
-            }
+            batch.i[len] = i as u32;
+            batch.j[len] = FLOOR;
+            batch.len = len + 1;
             c.floor_on[i] = 1;
         } else {
             c.floor_on[i] = 0;
         }
     }
-    if batch.len > 0 {
-        batch.flush(&springs, r, sums, c.next_history, c.floor);
-    }
+    batch.flush(&scene, sums, c.next_partner, c.next_history, c.floor);
     core::mem::swap(&mut c.start, &mut c.next_start);
     core::mem::swap(&mut c.partner, &mut c.next_partner);
     core::mem::swap(&mut c.history, &mut c.next_history);
