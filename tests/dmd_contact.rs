@@ -249,7 +249,8 @@ fn batched_law_matches_the_scalar_one_bit_for_bit() {
     // How often each case came up: N ≤ 0, T = 0 without slip, T = 0 with slip, T along n,
     // along = 0, N_old = 0, a slip reversal, a zero crossing while unloading, sliding.
     let mut cases = [0u32; 9];
-    for _ in 0..20_000 {
+    // 160 000 contacts, LANES at a time.
+    for _ in 0..160_000 / LANES {
         let mut alpha = [0.0; LANES];
         let mut vn = [0.0; LANES];
         let mut eta = [0.0; LANES];

@@ -204,17 +204,15 @@ pub fn tangential(h: &mut History, n: &[f64; 3], ds: &[f64; 3], normal: f64, mu:
 
 /// `K_T0 (1 − travelled/room)^(1/3)`, base clamped to [0, 1]; `room ≤ 0` is full sliding.
 /// Branch-free: the root is always taken (of 1 where the base is 0 or undefined) and the result
-/// selected (+0 where not positive).
+/// selected (+0 where not positive; `kt0 > 0`).
 #[inline]
 fn stiffness(kt0: f64, travelled: f64, room: f64) -> f64 {
     let base = (1.0 - travelled / room).clamp(0.0, 1.0);
     let positive = (base > 0.0) & (room > 0.0);
-    // The selects on the bits, so that LLVM keeps them selects (not a branch around the root).
-    let mask = u64::from(positive).wrapping_neg();
-    let root = cube_root(f64::from_bits(
-        (base.to_bits() & mask) | (1.0f64.to_bits() & !mask),
-    ));
-    f64::from_bits((kt0 * root).to_bits() & mask)
+    let root = cube_root(if positive { base } else { 1.0 });
+    // The result selected by a factor 1 or 0 (exact: kt0 · root is finite and positive), not
+    // by a select, which LLVM turns into a branch around the root.
+    (kt0 * root) * f64::from(u8::from(positive))
 }
 
 /// Cells per factor of 2 of the cube-root table.
@@ -281,7 +279,7 @@ fn cube_root(x: f64) -> f64 {
 }
 
 /// Contacts evaluated together, stage by stage, by [`Lanes::evaluate`] (a block).
-pub const LANES: usize = 8;
+pub const LANES: usize = 4;
 
 /// Contacts a [`Lanes`] holds: a multiple of [`LANES`], and room for a particle's 64 pair
 /// contacts (the most [`crate::dmd::DmdConfig::contact_capacity`] allows) and its floor contact.
