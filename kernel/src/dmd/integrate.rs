@@ -19,8 +19,12 @@
 //! neither does any result.
 //!
 //! Each pair's history is stored once, in the slots of its lower index, by ascending partner.
-//! Every touching decision goes through one predicate ([`overlap`] and its inlined twin in
-//! [`forces`]), so the capacity check and the force pass agree to the bit.
+//! Every touching decision is one predicate ([`overlap`] > 0; [`forces`] gives the same answer
+//! taking the root only within 2×10⁻⁹ d² of d², where the answer needs it), so the capacity
+//! check and the force pass agree to the bit.
+//!
+//! The force pass gathers the contacts into batches and evaluates the law on several at once
+//! ([`super::contact::Lanes`]), then adds them to the sums in the fixed order above.
 
 use super::contact::{Lanes, Springs, BATCH};
 use crate::grid::NeighbourGrid;
@@ -366,9 +370,9 @@ struct Batch {
     i: [u32; BATCH],
     j: [u32; BATCH],
     slot: [u32; BATCH],
-    /// A pair's separation r_j − r_i (minimum image) and its length.
+    /// A pair's separation r_j − r_i (minimum image) and its square.
     s: [[f64; BATCH]; 3],
-    dist: [f64; BATCH],
+    r2: [f64; BATCH],
     /// A pair's old history slot, `u32::MAX` for a new contact.
     src: [u32; BATCH],
     len: usize,
@@ -377,6 +381,7 @@ struct Batch {
 /// What the force pass reads besides a batch: the half-step velocities, the old histories and
 /// the constants of the pair contacts.
 struct Scene<'a> {
+    diameter: f64,
     half: &'a [[f64; 6]],
     history: &'a [[f64; 7]],
     springs: Springs,
@@ -412,7 +417,9 @@ impl Batch {
             let stored = &scene.history[(src as usize).min(last)];
             let fresh = src == u32::MAX;
             let h: [f64; 7] = core::array::from_fn(|a| if fresh { FRESH[a] } else { stored[a] });
-            let (s, dist) = ([self.s[0][l], self.s[1][l], self.s[2][l]], self.dist[l]);
+            let s = [self.s[0][l], self.s[1][l], self.s[2][l]];
+            let dist = libm::sqrt(self.r2[l]);
+            let alpha = scene.diameter - dist;
             let n = if dist > 0.0 {
                 let inv = 1.0 / dist;
                 [s[0] * inv, s[1] * inv, s[2] * inv]
@@ -433,7 +440,6 @@ impl Batch {
                 (dv[1] - vn * n[1] - r * spin[1]) * scene.slip_dt,
                 (dv[2] - vn * n[2] - r * spin[2]) * scene.slip_dt,
             ];
-            let alpha = self.lanes.alpha[l];
             self.lanes
                 .set(l, alpha, vn, scene.eta, scene.mu, &n, &ds, &h);
         }
@@ -497,6 +503,8 @@ pub(crate) fn forces(
     let w = &law.world;
     let r = w.radius();
     let cut = touch2(w);
+    let d2 = w.diameter * w.diameter;
+    let (sure, band) = (d2 * (1.0 - 1e-9), d2 * 2e-9);
     // The most pair contacts a particle can have (checked by `cover`), and its floor contact.
     let per_particle = c.capacity.min(BATCH - 1) + 1;
     // The last slot (the slot arrays are never empty).
@@ -509,6 +517,7 @@ pub(crate) fn forces(
         kt0: law.kt0,
     };
     let scene = Scene {
+        diameter: w.diameter,
         half,
         history: c.history,
         springs,
@@ -523,7 +532,7 @@ pub(crate) fn forces(
         j: [0; BATCH],
         slot: [0; BATCH],
         s: [[0.0; BATCH]; 3],
-        dist: [0.0; BATCH],
+        r2: [0.0; BATCH],
         src: [0; BATCH],
         len: 0,
     };
@@ -544,10 +553,15 @@ pub(crate) fn forces(
         for &j in nb.of(i) {
             let s = separation(w, &pi, &pos[j as usize]);
             let r2 = dot(&s, &s);
-            let dist = libm::sqrt(r2);
-            let alpha = w.diameter - dist;
-            #[allow(clippy::neg_cmp_op_on_partial_ord)]
-            let touching = !(r2 >= cut) & (alpha > 0.0);
+            // Touching iff r² < d²(1 + 10⁻⁹) and d − √r² > 0. Below d²(1 − 10⁻⁹) the second
+            // holds for sure, so the root is taken here only in a thin band around d² (rare, so
+            // a predictable branch), and for the kept pairs in the batch's second pass.
+            // The band (one comparison: a compound one would be two branches) is wider than
+            // [d²(1 − 10⁻⁹), d²(1 + 10⁻⁹)), and the test inside it the exact one.
+            let mut touching = r2 < sure;
+            if (r2 - d2).abs() < band {
+                touching = (r2 < cut) & (w.diameter - libm::sqrt(r2) > 0.0);
+            }
             // Both the list and the old slots ascend by partner: merge (an old partner is
             // normally on the list, so the skip loop hardly ever runs).
             // Reads are clamped into the arrays and the results selected, so that neither
@@ -575,8 +589,7 @@ pub(crate) fn forces(
             for (a, &x) in s.iter().enumerate() {
                 batch.s[a][len] = x;
             }
-            batch.dist[len] = dist;
-            batch.lanes.alpha[len] = alpha;
+            batch.r2[len] = r2;
             batch.i[len] = i as u32;
             batch.j[len] = j;
             batch.slot[len] = (at + k) as u32;
