@@ -278,7 +278,8 @@ fn cube_root(x: f64) -> f64 {
     (root_c * scale) * series
 }
 
-/// Contacts evaluated together, stage by stage, by [`Lanes::evaluate`] (a block).
+/// Contacts the force pass's batched law evaluates together, stage by stage (a block; see
+/// [`contact_lanes`]).
 pub const LANES: usize = 4;
 
 /// Contacts a [`Lanes`] holds: a multiple of [`LANES`], and room for a particle's 64 pair
@@ -578,10 +579,10 @@ impl Lanes {
     }
 }
 
-/// The contact law on [`LANES`] contacts at once, through [`Lanes::evaluate`] (the force pass's
-/// batched law): for each lane, [`normal_force`] on `alpha` updating `h.alpha_max`, [`damped`]
-/// with `eta` and `vn`, then [`tangential`] with that normal force, `mu` and `n`, `ds`; returns
-/// the normal forces. The same bits as the scalar functions lane by lane.
+/// The contact law on [`LANES`] contacts at once, through the force pass's batched law: for
+/// each lane, [`normal_force`] on `alpha` updating `h.alpha_max`, [`damped`] with `eta` and
+/// `vn`, then [`tangential`] with that normal force, `mu` and `n`, `ds`; returns the normal
+/// forces. The same bits as the scalar functions lane by lane.
 #[allow(clippy::too_many_arguments)]
 pub fn contact_lanes(
     springs: &Springs,
