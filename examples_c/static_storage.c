@@ -23,7 +23,7 @@
 #define TAPS 2
 /* Room for the configuration below, checked against tapsim_mc_storage_size at run time. Doubles
  * give the TAPSIM_STORAGE_ALIGN (8-byte) alignment the buffer needs. */
-#define STORAGE_DOUBLES (1u << 15)
+#define STORAGE_DOUBLES (1u << 17)
 /* Room for any snapshot of the configuration below (204 + 24 N bytes), checked against
  * tapsim_mc_snapshot_max_size at run time. */
 #define SNAPSHOT_BYTES 8192

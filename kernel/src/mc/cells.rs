@@ -191,77 +191,16 @@ impl<'a> SlotCells<'a> {
     }
 
     /// Whether any sphere at `positions[j]`, `j` in `list` (none of them the mover), blocks a sphere
-    /// at `p` in the sense of [`SlotCells::blocks`]: the same answer, faster. Needs
-    /// [`SlotCells::wide_enough`]. The nearest candidate, if it blocks, is moved to the front of
-    /// `list` (whose order means nothing otherwise): the spheres a particle rests on block most of
-    /// its moves, so the front one is tried first.
-    #[inline]
+    /// at `p` in the sense of [`SlotCells::blocks`]. Needs [`SlotCells::wide_enough`]. Rare: for
+    /// the trials the lists' single-precision scan cannot decide.
+    #[cold]
     pub(crate) fn any_blocks(
         &self,
         positions: &[[f64; 3]],
-        list: &mut [u32],
+        mut list: impl Iterator<Item = usize>,
         p: &[f64; 3],
     ) -> bool {
-        let (lx, lz) = (self.dims.lx(), self.dims.lz());
-        let found = if p[0] < 1.0 || p[0] >= lx - 1.0 || p[2] < 1.0 || p[2] >= lz - 1.0 {
-            list.iter()
-                .position(|&j| self.blocks(&positions[j as usize], p))
-        } else {
-            // p is at least 1 from the periodic faces: any sphere within 1 of p has a raw
-            // difference below 1 < L/2, so its shift is 0 and the plain difference is the cell
-            // search's.
-            Self::nearest(list, |j| {
-                let q = &positions[j as usize];
-                let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
-                dx * dx + dy * dy + dz * dz
-            })
-            .and_then(|(k, r2)| {
-                (r2 < Self::SURE
-                    || list
-                        .iter()
-                        .any(|&j| self.hit_plain(&positions[j as usize], p)))
-                .then_some(k)
-            })
-        };
-        match found {
-            Some(k) => {
-                list.swap(0, k);
-                true
-            }
-            None => false,
-        }
-    }
-
-    /// The candidate of `list` nearest by `r2_of` and its squared distance, if that is below 1 (a
-    /// hit, or within rounding of one). The front two are tried first, with one branch (they block
-    /// often); after them the scan has no early exit: whether and where a blocker turns up is random,
-    /// and a branch on it would be mispredicted on most trials.
-    #[inline(always)]
-    fn nearest(list: &[u32], r2_of: impl Fn(u32) -> f64) -> Option<(usize, f64)> {
-        let first = r2_of(*list.first()?);
-        let second = list.get(1).map_or(f64::INFINITY, |&j| r2_of(j));
-        let (mut nearest, mut at) = if second < first {
-            (second, 1)
-        } else {
-            (first, 0)
-        };
-        if nearest < Self::SURE {
-            return Some((at, nearest));
-        }
-        for (k, &j) in list.iter().enumerate().skip(2) {
-            let r2 = r2_of(j);
-            let closer = r2 < nearest;
-            at = if closer { k } else { at };
-            nearest = if closer { r2 } else { nearest };
-        }
-        (nearest < 1.0).then_some((at, nearest))
-    }
-
-    /// [`SlotCells::hit`] for a plain (unshifted) difference.
-    #[cold]
-    fn hit_plain(&self, q: &[f64; 3], p: &[f64; 3]) -> bool {
-        let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
-        self.hit(dx * dx + dy * dy + dz * dz, q, p)
+        list.any(|j| self.blocks(&positions[j], p))
     }
 
     /// Whether the sphere at `q` (particle `j`, not the one moving) blocks a sphere at `p` in the

@@ -23,7 +23,7 @@ use crate::{Error, Storage, StorageSize, World};
 use cells::SlotCells;
 use config::Derived;
 use draws::{Draw, Drawer};
-use verlet::VerletLists;
+use verlet::{Scan, VerletLists};
 
 /// A tap.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -225,7 +225,7 @@ impl<'a> Mc<'a> {
         let grid_words = carve.words(NeighbourGrid::words(&derived.measure_grid, n));
         let order = carve.words(n);
         let refs = carve.vectors(n);
-        let (list_len, list_ids) = carve.words(VerletLists::words(n)).split_at_mut(n);
+        let list_words = carve.words(VerletLists::words(n));
         positions.fill([0.0; 3]);
         Ok(Mc {
             config: *config,
@@ -243,7 +243,7 @@ impl<'a> Mc<'a> {
             grid: NeighbourGrid::new(derived.measure_grid, grid_words),
             columns,
             order,
-            lists: VerletLists::new(refs, list_len, list_ids),
+            lists: VerletLists::new(&derived.world, refs, list_words),
             rng: Rng::new(config.seed, config.stream),
             placed: 0,
             delta: config.delta_pour,
@@ -716,10 +716,10 @@ impl<'a> Mc<'a> {
     ///
     /// Trials are drawn a batch at a time (see [`draws`]): the survivors of the draws are packed
     /// without a branch, then run in order. Batches are drawn two ahead of the one that runs, and
-    /// on a big bed each mover's position and list are read as it is drawn, so that they are in
-    /// cache when its trial runs. (Reading its neighbours' positions ahead too was measured slower
-    /// at every N: a flood of loads that mostly miss.) The generator ends after the draws of the
-    /// trials that ran, exactly as if each trial had drawn for itself.
+    /// on a big bed each mover's position and list (which holds its neighbours' positions, see
+    /// [`verlet`]) are read as it is drawn, so that they are in cache when its trial runs. The
+    /// generator ends after the draws of the trials that ran, exactly as if each trial had drawn
+    /// for itself.
     fn run_trials(&mut self, n: u64) -> u64 {
         if !self.lists.valid() && self.delta <= verlet::MAX_DELTA && self.cells.wide_enough() {
             self.lists
@@ -811,17 +811,26 @@ impl<'a> Mc<'a> {
             y,
             World::wrap(p[2] + step[2], w.lz),
         ];
-        // A blocker on i's list blocks for sure; only a trial beyond the skin that the list does
-        // not block needs the cell search to be sure it is free (see `verlet`).
-        let valid = self.lists.valid();
-        if valid
-            && self
-                .cells
-                .any_blocks(self.positions, self.lists.list_mut(i), &q)
-        {
-            return Ok(false);
+        // The mover's list answers first (see `verlet`): a listed blocker is a real one, and within
+        // the skin a clear list means a free position. Only a trial beyond the skin, or one within
+        // rounding of contact, needs an exact test.
+        let mut listed = false;
+        if self.lists.valid() {
+            let (d, inside) = self.lists.frame(w, i, &q);
+            match self.lists.scan(i, &d) {
+                Scan::Blocked => return Ok(false),
+                Scan::Unsure => {
+                    if self
+                        .cells
+                        .any_blocks(self.positions, self.lists.partners(i), &q)
+                    {
+                        return Ok(false);
+                    }
+                }
+                Scan::Clear => {}
+            }
+            listed = inside;
         }
-        let listed = valid && self.lists.inside(i, &q);
         if !listed {
             // The particle that blocked i last time often blocks it again: try it first. `order`
             // is dilation scratch, so a hint may be any index; it only ever saves time.
@@ -843,9 +852,10 @@ impl<'a> Mc<'a> {
         };
         self.positions[i] = q;
         self.cells.relocate_into(i, q, cell);
-        if self.lists.valid() && !listed {
+        if self.lists.valid() {
             let w = self.derived.world;
-            self.lists.moved(&w, &self.cells, i, q);
+            self.lists
+                .moved(&w, &self.cells, self.positions, i, &p, q, listed);
         }
         Ok(true)
     }

@@ -3,13 +3,23 @@
 //! Each particle `i` has a reference position `ref_i` and a list of every `j` with
 //! `|ref_i − ref_j| < REACH` (minimum image; the lists are exact and symmetric). While every particle
 //! stays within `SKIN` of its reference, a sphere that `i` would overlap at a trial position `q` with
-//! `|q − ref_i| ≤ SKIN` is on `i`'s list, since `|ref_i − ref_j| ≤ SKIN + 1 + SKIN < REACH`. So the
-//! test reads ~10 candidates instead of the ~30 in 27 cells, and gives the same yes/no answer as the
-//! cell search (each candidate is tested exactly as the cell search tests it, see
-//! [`SlotCells::blocks`]). A trial beyond the skin uses the cell search; if it is accepted the mover
-//! takes its new position as reference and its list is rebuilt from the cells (O(1)); no global
-//! rebuild happens while the lists stay valid. Moves outside trial moves (pour, taps, imports)
-//! invalidate the lists; the next trial at a small enough δ rebuilds them in O(N).
+//! `|q − ref_i| ≤ SKIN` is on `i`'s list, since `|ref_i − ref_j| ≤ SKIN + 1 + SKIN < REACH`.
+//!
+//! The list holds, beside each partner's index, a copy of the partner's current position: in fixed
+//! point (2⁻²³ d units, modulo 2³²), as the periodic image nearest `ref_i`. So a trial reads one
+//! contiguous block (no position looked up through an index, no periodic shift per candidate), and
+//! the scan tests four candidates at a time with exact integer differences squared in `f32`,
+//! without a branch. An accepted move writes the mover's new position into the copies its partners
+//! hold (found through `back`, the mover's slot in each partner's list; only stores).
+//!
+//! The scan decides alone only outside a band of 10⁻⁵ d² around contact, far above its rounding; a
+//! listed sphere within the band sends the trial to the exact test, each candidate tested exactly
+//! as the cell search tests it ([`SlotCells::blocks`]), so the answer is always the cell search's
+//! (≈ 150 trials in 10⁶ go there). A trial beyond the skin is blocked by a listed blocker, and
+//! otherwise goes to the cell search; if it is accepted the mover takes its new position as
+//! reference and its list is rebuilt from the cells (O(1)); no global rebuild happens while the
+//! lists stay valid. Moves outside trial moves (pour, taps, imports) invalidate the lists; the next
+//! trial at a small enough δ rebuilds them in O(N).
 //!
 //! The lists are used only when the grid has at least 5 cells a side (so the ±2-cell search
 //! around a point visits distinct cells) and δ is small against the skin.
@@ -41,26 +51,136 @@ pub(crate) const LIST: usize = {
 /// costs 2.5 % fewer instructions than at δ ≤ SKIN / 2.)
 pub(crate) const MAX_DELTA: f64 = SKIN;
 
-/// Neighbour lists over borrowed storage: `refs` (N vectors), `len` (N words), `ids` (LIST · N).
+/// What a list scan says about a trial position (see [`VerletLists::scan`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Scan {
+    /// A listed sphere overlaps it, beyond any rounding doubt.
+    Blocked,
+    /// A listed sphere is within rounding of contact: only the exact test can tell.
+    Unsure,
+    /// No listed sphere overlaps it, beyond any rounding doubt.
+    Clear,
+}
+
+/// Fixed-point units per d of the list copies: 2²³, so that a difference below 2 d is an `i32`
+/// that `f32` holds exactly.
+const UNIT: f64 = 8_388_608.0;
+
+/// Half-width of the band around contact (in d²) where the scan defers to the exact test. A copy
+/// is its coordinate rounded to a unit (a periodic shift one rounded box side), so a difference is
+/// within 1.5 units ≈ 1.8 × 10⁻⁷ d of the exact one (and exact in `f32`, being below 2²⁴ units);
+/// with the rounding of the `f32` squares and sums, r² near contact is within ≈ 10⁻⁶ of the exact
+/// one, and 10⁻⁵ is ten times that.
+const BAND: f64 = 1e-5;
+
+/// r² (in units²) below which the scan's verdict is a sure hit, and above which a sure miss.
+const SURE_HIT: f32 = ((1.0 - BAND) * UNIT * UNIT) as f32;
+const SURE_MISS: f32 = ((1.0 + BAND) * UNIT * UNIT) as f32;
+
+/// A coordinate in units, rounded to nearest, modulo 2³² (differences of nearby points are
+/// exact `i32`s). Adding 1.5 · 2⁵² puts the rounded integer in the low mantissa bits: no
+/// saturating conversion, and exact for |x| < 2²⁸ d.
+#[inline(always)]
+fn fixed(x: f64) -> u32 {
+    (x * UNIT + 6_755_399_441_055_744.0).to_bits() as u32
+}
+
+/// −1, 0 or 1: the periodic shift (in box lengths) that brings `x` nearest to `r`, without a
+/// branch (whether a neighbour is across a periodic face is a coin toss).
+#[inline(always)]
+fn shift(x: f64, r: f64, l: f64) -> i32 {
+    let d = x - r;
+    i32::from(d < -0.5 * l) - i32::from(d > 0.5 * l)
+}
+
+/// An entry of `back`: the slot of the owner in the partner's list (bits 0–5), and the image of
+/// the owner that the partner's copy holds, as periodic shifts + 1 along x (bits 6–7) and z
+/// (bits 8–9).
+struct Back;
+
+// A slot must fit in the 6 bits of a `Back` entry.
+const _: () = assert!(LIST <= 64);
+
+impl Back {
+    #[inline(always)]
+    fn slot(e: u32) -> usize {
+        (e & 63) as usize
+    }
+
+    #[inline(always)]
+    fn with_slot(e: u32, slot: usize) -> u32 {
+        (e & !63) | slot as u32
+    }
+
+    #[inline(always)]
+    fn image(sx: i32, sz: i32) -> u32 {
+        (((sx + 1) as u32) << 6) | (((sz + 1) as u32) << 8)
+    }
+
+    #[inline(always)]
+    fn x(e: u32) -> usize {
+        ((e >> 6) & 3) as usize
+    }
+
+    #[inline(always)]
+    fn z(e: u32) -> usize {
+        ((e >> 8) & 3) as usize
+    }
+}
+
+/// Neighbour lists over borrowed storage: `refs` (N vectors), `len` (N words), and per particle
+/// `LIST` slots of: partner index, the slot of this particle in the partner's list (`back`), and
+/// a copy of the partner's current position in fixed point, as the image nearest this particle's
+/// reference (`rel`, see [`at`] for the layout). Slots from a list's length up to the next
+/// multiple of 4, and at least up to [`MIN_SLOTS`], are padding, far above the list's owner.
 #[derive(Debug)]
 pub(crate) struct VerletLists<'a> {
     refs: &'a mut [[f64; 3]],
     len: &'a mut [u32],
     ids: &'a mut [u32],
+    back: &'a mut [u32],
+    rel: &'a mut [u32],
+    /// Box sides in units, rounded.
+    sides: [u32; 2],
     valid: bool,
+}
+
+/// Slots every scan reads (the rest of them padding): most lists are shorter, and a scan of fixed
+/// length ends without a mispredicted branch.
+const MIN_SLOTS: usize = 16;
+
+/// Words of `rel` per particle: x, y, z for each slot.
+const REL: usize = 3 * LIST;
+
+/// Index in `rel` of the x copy of slot `k` of particle `i` (y and z follow at +4 and +8): slots
+/// come in groups of four, each group's x, y and z words side by side.
+#[inline(always)]
+fn at(i: usize, k: usize) -> usize {
+    i * REL + 3 * k - 2 * (k % 4)
 }
 
 impl<'a> VerletLists<'a> {
     /// Words of storage for `n` particles (besides `n` vectors of references).
     pub(crate) fn words(n: usize) -> usize {
-        n + LIST * n
+        n + (2 * LIST + REL) * n
     }
 
-    pub(crate) fn new(refs: &'a mut [[f64; 3]], len: &'a mut [u32], ids: &'a mut [u32]) -> Self {
+    /// Lists over `words` (of [`VerletLists::words`] words) and `refs`, in `world`.
+    pub(crate) fn new(world: &World, refs: &'a mut [[f64; 3]], words: &'a mut [u32]) -> Self {
+        let n = refs.len();
+        let (len, rest) = words.split_at_mut(n);
+        let (ids, rest) = rest.split_at_mut(LIST * n);
+        let (back, rel) = rest.split_at_mut(LIST * n);
         VerletLists {
             refs,
             len,
             ids,
+            back,
+            rel,
+            sides: [
+                libm::round(world.lx * UNIT) as i64 as u32,
+                libm::round(world.lz * UNIT) as i64 as u32,
+            ],
             valid: false,
         }
     }
@@ -104,79 +224,421 @@ impl<'a> VerletLists<'a> {
             }
             self.len[i] = k as u32;
         }
+        // The lists are symmetric: find each particle in its partners' lists, then the copies
+        // (each one's image goes into the partner's entry, which the partner's moves use).
+        for i in 0..positions.len() {
+            for k in 0..self.len[i] as usize {
+                let j = self.ids[i * LIST + k] as usize;
+                let theirs = &self.ids[j * LIST..j * LIST + self.len[j] as usize];
+                let Some(b) = theirs.iter().position(|&m| m as usize == i) else {
+                    return;
+                };
+                self.back[i * LIST + k] = b as u32;
+            }
+        }
+        for i in 0..positions.len() {
+            for k in 0..self.len[i] as usize {
+                let j = self.ids[i * LIST + k] as usize;
+                let b = Back::slot(self.back[i * LIST + k]);
+                let image = self.copy(world, i, k, &positions[j]);
+                self.back[j * LIST + b] |= image;
+            }
+            self.pad_from(i, self.len[i] as usize);
+        }
         self.valid = true;
     }
 
-    /// Whether `q` (the trial position of `i`) is within the skin of `i`'s reference. The plain
-    /// difference is never shorter than the minimum image: near a periodic face this may say no
-    /// where the skin holds, which only sends the trial to the cell search.
-    #[inline]
-    pub(crate) fn inside(&self, i: usize, q: &[f64; 3]) -> bool {
+    /// Writes `p` (the position of the partner in slot `k` of `i`'s list) into the slot's copy.
+    /// Returns the image it took, as [`Back`] bits for the partner's entry of `i`.
+    #[inline(always)]
+    fn copy(&mut self, world: &World, i: usize, k: usize, p: &[f64; 3]) -> u32 {
         let r = &self.refs[i];
-        let (dx, dy, dz) = (q[0] - r[0], q[1] - r[1], q[2] - r[2]);
-        dx * dx + dy * dy + dz * dz <= SKIN * SKIN
+        let (sx, sz) = (shift(p[0], r[0], world.lx), shift(p[2], r[2], world.lz));
+        let a = at(i, k);
+        self.rel[a] = fixed(p[0]).wrapping_add((sx as u32).wrapping_mul(self.sides[0]));
+        self.rel[a + 4] = fixed(p[1]);
+        self.rel[a + 8] = fixed(p[2]).wrapping_add((sz as u32).wrapping_mul(self.sides[1]));
+        Back::image(sx, sz)
     }
 
-    /// Requests `i`'s reference, length and list into cache.
+    /// Pads slots `from ..` up to the next multiple of 4 of `i`'s list, and at least up to
+    /// [`MIN_SLOTS`].
+    #[inline]
+    fn pad_from(&mut self, i: usize, from: usize) {
+        for k in from..from.next_multiple_of(4).max(MIN_SLOTS) {
+            self.pad(i, k);
+        }
+    }
+
+    /// Makes slot `k` of `i`'s list a pad: 2⁸ d above `i`'s reference, so far from any trial of
+    /// `i` (its x and z are irrelevant then).
+    #[inline]
+    fn pad(&mut self, i: usize, k: usize) {
+        let a = at(i, k);
+        self.rel[a] = 0;
+        self.rel[a + 4] = fixed(self.refs[i][1]).wrapping_add(1 << 31);
+        self.rel[a + 8] = 0;
+    }
+
+    /// `q` (a trial position of `i`) in units as the image nearest `i`'s reference, and whether
+    /// it is within the skin of it.
+    #[inline]
+    pub(crate) fn frame(&self, world: &World, i: usize, q: &[f64; 3]) -> ([u32; 3], bool) {
+        let r = &self.refs[i];
+        let (sx, sz) = (shift(q[0], r[0], world.lx), shift(q[2], r[2], world.lz));
+        let d = [
+            q[0] - r[0] + f64::from(sx) * world.lx,
+            q[1] - r[1],
+            q[2] - r[2] + f64::from(sz) * world.lz,
+        ];
+        let inside = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= SKIN * SKIN;
+        let units = [
+            fixed(q[0]).wrapping_add((sx as u32).wrapping_mul(self.sides[0])),
+            fixed(q[1]),
+            fixed(q[2]).wrapping_add((sz as u32).wrapping_mul(self.sides[1])),
+        ];
+        (units, inside)
+    }
+
+    /// Whether a sphere at `q` (in units, from [`VerletLists::frame`]) meets one of `i`'s listed
+    /// spheres: differences of the fixed-point copies, exact, squared in `f32`, four slots at a
+    /// time and with no branch on the candidates. A verdict is sure only outside the [`BAND`]
+    /// around contact.
+    #[inline]
+    pub(crate) fn scan(&self, i: usize, q: &[u32; 3]) -> Scan {
+        let groups = (self.len[i] as usize).div_ceil(4).max(MIN_SLOTS / 4);
+        let rel = &self.rel[i * REL..i * REL + groups * 12];
+        let (mut hit, mut near) = ([0u32; 4], [0u32; 4]);
+        let mut test = |g: &[u32]| {
+            for l in 0..4 {
+                let dx = g[l].wrapping_sub(q[0]) as i32 as f32;
+                let dy = g[4 + l].wrapping_sub(q[1]) as i32 as f32;
+                let dz = g[8 + l].wrapping_sub(q[2]) as i32 as f32;
+                let r2 = dx * dx + dy * dy + dz * dz;
+                hit[l] |= u32::from(r2 < SURE_HIT);
+                near[l] |= u32::from(r2 < SURE_MISS);
+            }
+        };
+        // The first MIN_SLOTS slots always (a loop of fixed length), then any further groups.
+        let (head, tail) = rel.split_at(MIN_SLOTS * 3);
+        for g in head.chunks_exact(12) {
+            test(g);
+        }
+        for g in tail.chunks_exact(12) {
+            test(g);
+        }
+        if (hit[0] | hit[1] | hit[2] | hit[3]) != 0 {
+            Scan::Blocked
+        } else if (near[0] | near[1] | near[2] | near[3]) != 0 {
+            Scan::Unsure
+        } else {
+            Scan::Clear
+        }
+    }
+
+    /// Requests `i`'s reference, length and list copies into cache.
     #[inline(always)]
     pub(crate) fn prefetch(&self, i: usize) {
         hint::prefetch(self.refs, i);
         hint::prefetch(self.len, i);
-        hint::prefetch(self.ids, i * LIST);
+        hint::prefetch(self.rel, i * REL);
+        hint::prefetch(self.rel, i * REL + 16);
+        hint::prefetch(self.rel, i * REL + 32);
     }
 
-    /// The list of `i`, in no particular order (the caller may reorder it).
+    /// The partners of `i`, in no particular order.
     #[inline]
-    pub(crate) fn list_mut(&mut self, i: usize) -> &mut [u32] {
-        &mut self.ids[i * LIST..i * LIST + self.len[i] as usize]
+    pub(crate) fn partners(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+        self.ids[i * LIST..i * LIST + self.len[i] as usize]
+            .iter()
+            .map(|&j| j as usize)
     }
 
-    /// After an accepted move of `i` to `q` (already in `cells`): if `q` left the skin, makes it
-    /// `i`'s reference and rebuilds `i`'s list and its entries in the others' lists.
+    /// After an accepted move of `i` from `p` to `q` (already in `positions` and `cells`): within
+    /// the skin (`inside`), `i`'s copies in its partners' lists move by the same whole number of
+    /// units as its own rounded position (so they stay exact); beyond it, `q` becomes `i`'s
+    /// reference and its list is rebuilt, with its entries in the others' lists.
+    #[allow(clippy::too_many_arguments)]
     #[inline]
-    pub(crate) fn moved(&mut self, world: &World, cells: &SlotCells<'_>, i: usize, q: [f64; 3]) {
-        if self.inside(i, &q) {
+    pub(crate) fn moved(
+        &mut self,
+        world: &World,
+        cells: &SlotCells<'_>,
+        positions: &[[f64; 3]],
+        i: usize,
+        p: &[f64; 3],
+        q: [f64; 3],
+        inside: bool,
+    ) {
+        if !inside {
+            self.relist(world, cells, positions, i, q);
             return;
         }
-        self.relist(world, cells, i, q);
+        // Each copy of i is its new position in fixed point, shifted to the image its partner
+        // sees (kept in the entry): only stores, nothing of the partner's is read. A move across
+        // a periodic face keeps every image where it was: the images' shifts change by the wrap.
+        let (wx, wz) = (shift(q[0], p[0], world.lx), shift(q[2], p[2], world.lz));
+        let (x, z) = (fixed(q[0]), fixed(q[2]));
+        let [sx, sz] = self.sides;
+        let xs = [x.wrapping_sub(sx), x, x.wrapping_add(sx), x];
+        let zs = [z.wrapping_sub(sz), z, z.wrapping_add(sz), z];
+        let y = fixed(q[1]);
+        let wrap = Back::image(wx, wz).wrapping_sub(Back::image(0, 0));
+        let n = self.len[i] as usize;
+        let back = &mut self.back[i * LIST..i * LIST + n];
+        if wrap != 0 {
+            for e in back.iter_mut() {
+                *e = e.wrapping_add(wrap);
+            }
+        }
+        let (ids, back) = (&self.ids[i * LIST..i * LIST + n], &*back);
+        for (&j, &e) in ids.iter().zip(back) {
+            let a = at(j as usize, Back::slot(e));
+            let c = &mut self.rel[a..a + 9];
+            c[0] = xs[Back::x(e)];
+            c[4] = y;
+            c[8] = zs[Back::z(e)];
+        }
     }
 
-    fn relist(&mut self, world: &World, cells: &SlotCells<'_>, i: usize, q: [f64; 3]) {
+    fn relist(
+        &mut self,
+        world: &World,
+        cells: &SlotCells<'_>,
+        positions: &[[f64; 3]],
+        i: usize,
+        q: [f64; 3],
+    ) {
+        // Take i out of every partner's list: its slot gets the list's last entry.
         for k in 0..self.len[i] as usize {
             let j = self.ids[i * LIST + k] as usize;
-            let list = &mut self.ids[j * LIST..j * LIST + self.len[j] as usize];
-            if let Some(at) = list.iter().position(|&m| m as usize == i) {
-                let last = list.len() - 1;
-                list.swap(at, last);
-                self.len[j] -= 1;
+            let b = Back::slot(self.back[i * LIST + k]);
+            let last = self.len[j] as usize - 1;
+            if b != last {
+                let (m, c) = (self.ids[j * LIST + last], self.back[j * LIST + last]);
+                self.ids[j * LIST + b] = m;
+                self.back[j * LIST + b] = c;
+                let theirs = &mut self.back[m as usize * LIST + Back::slot(c)];
+                *theirs = Back::with_slot(*theirs, b);
+                let (from, to) = (at(j, last), at(j, b));
+                for axis in 0..3 {
+                    self.rel[to + 4 * axis] = self.rel[from + 4 * axis];
+                }
             }
+            self.pad(j, last);
+            self.len[j] = last as u32;
         }
         self.refs[i] = q;
         self.len[i] = 0;
         let mut full = false;
-        let (refs, len, ids) = (&*self.refs, &mut *self.len, &mut *self.ids);
+        let mut found = [0u32; LIST];
+        let mut count = 0;
+        let refs = &*self.refs;
         cells.for_each_within(&q, SEARCH, |j| {
             if j != i && world.distance2(&q, &refs[j]) < REACH * REACH {
-                let (a, b) = (len[i] as usize, len[j] as usize);
-                if a == LIST || b == LIST {
+                if count == LIST {
                     full = true;
-                    return;
+                } else {
+                    found[count] = j as u32;
+                    count += 1;
                 }
-                ids[i * LIST + a] = j as u32;
-                ids[j * LIST + b] = i as u32;
-                len[i] += 1;
-                len[j] += 1;
             }
         });
-        if full {
+        if full
+            || found[..count]
+                .iter()
+                .any(|&j| self.len[j as usize] as usize == LIST)
+        {
             self.valid = false;
+            return;
+        }
+        for (a, &j) in found[..count].iter().enumerate() {
+            let j = j as usize;
+            let b = self.len[j] as usize;
+            self.ids[i * LIST + a] = j as u32;
+            self.ids[j * LIST + b] = i as u32;
+            self.len[j] = b as u32 + 1;
+            if b.is_multiple_of(4) && b >= MIN_SLOTS {
+                self.pad_from(j, b + 1);
+            }
+            let seen_by_j = self.copy(world, j, b, &q);
+            let seen_by_i = self.copy(world, i, a, &positions[j]);
+            self.back[i * LIST + a] = b as u32 | seen_by_j;
+            self.back[j * LIST + b] = a as u32 | seen_by_i;
+        }
+        self.len[i] = count as u32;
+        self.pad_from(i, count);
+    }
+}
+
+#[cfg(test)]
+impl VerletLists<'_> {
+    /// Panics unless the lists are exactly what they claim for `positions`: symmetric, every
+    /// pair within REACH of the references listed, each entry's slot in its partner's list and
+    /// image right, each copy the partner's position in fixed point as that image, pads in place.
+    fn check(&self, world: &World, positions: &[[f64; 3]]) {
+        assert!(self.valid);
+        let n = positions.len();
+        for i in 0..n {
+            let len = self.len[i] as usize;
+            let listed = &self.ids[i * LIST..i * LIST + len];
+            for j in 0..n {
+                let near = j != i && world.distance2(&self.refs[i], &self.refs[j]) < REACH * REACH;
+                assert_eq!(listed.contains(&(j as u32)), near, "pair {i} {j}");
+            }
+            for (k, &j) in listed.iter().enumerate() {
+                let (j, b) = (j as usize, Back::slot(self.back[i * LIST + k]));
+                let e = self.back[j * LIST + b];
+                assert_eq!(self.ids[j * LIST + b], i as u32);
+                assert_eq!(Back::slot(e), k, "back of {i} {k}");
+                // The copy of j in i's list, and the image j's entry says it is.
+                let r = &self.refs[i];
+                let p = &positions[j];
+                let (sx, sz) = (shift(p[0], r[0], world.lx), shift(p[2], r[2], world.lz));
+                assert_eq!(
+                    (Back::x(e), Back::z(e)),
+                    ((sx + 1) as usize, (sz + 1) as usize)
+                );
+                let a = at(i, k);
+                let want = [
+                    fixed(p[0]).wrapping_add((sx as u32).wrapping_mul(self.sides[0])),
+                    fixed(p[1]),
+                    fixed(p[2]).wrapping_add((sz as u32).wrapping_mul(self.sides[1])),
+                ];
+                let got = [self.rel[a], self.rel[a + 4], self.rel[a + 8]];
+                assert_eq!(got, want, "copy of {j} in {i}'s list");
+            }
+            for k in len..len.next_multiple_of(4).max(MIN_SLOTS) {
+                assert_eq!(
+                    self.rel[at(i, k) + 4],
+                    fixed(self.refs[i][1]).wrapping_add(1 << 31),
+                    "pad"
+                );
+            }
         }
     }
 }
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
+
     use super::*;
+    use crate::mc::{Mc, McConfig, Tap};
+    use crate::rng::Rng;
+    use crate::Storage;
+    use std::vec;
+
+    /// 300 spheres in a 6 d × 6 d box (the lists need 5 cells a side), moved at β* = 10 with a
+    /// fixed δ inside the skin, so that trials relist, cross the periodic faces and sit within
+    /// rounding of contact.
+    fn with_lists(delta: f64, f: impl FnOnce(&mut Mc<'_>)) {
+        let config = McConfig {
+            particles: 300,
+            box_x: 6.0,
+            box_z: 6.0,
+            seed: 5,
+            ..McConfig::default()
+        };
+        let size = Mc::storage_size(&config).unwrap();
+        let (mut floats, mut words) = (vec![0.0; size.floats], vec![0u32; size.words]);
+        let storage = Storage {
+            floats: &mut floats,
+            words: &mut words,
+        };
+        let mut mc = Mc::new(&config, storage).unwrap();
+        mc.pour().unwrap();
+        // Then a settle that never ends on its own.
+        mc.config = McConfig {
+            beta: 10.0,
+            adapt: false,
+            delta_tap: delta,
+            fraction_tolerance: f64::MIN_POSITIVE,
+            height_tolerance: f64::MIN_POSITIVE,
+            max_trials: u64::MAX,
+            ..config
+        };
+        mc.begin_tap(Tap::Lift { gamma: 1e-12 }).unwrap();
+        f(&mut mc);
+    }
+
+    #[test]
+    fn lists_stay_exact_through_trials() {
+        for delta in [0.02, 0.09] {
+            with_lists(delta, |mc| {
+                let accepted = mc.accepted;
+                for _ in 0..20 {
+                    mc.advance(30_000).unwrap();
+                    let w = mc.derived.world;
+                    mc.lists.check(&w, mc.positions);
+                }
+                assert!(
+                    mc.accepted - accepted > 20_000,
+                    "{}",
+                    mc.accepted - accepted
+                );
+            });
+        }
+    }
+
+    #[test]
+    fn scan_agrees_with_the_cell_search() {
+        with_lists(0.05, |mc| {
+            mc.advance(100_000).unwrap();
+            let w = mc.derived.world;
+            let mut rng = Rng::new(3, 0);
+            let (mut unsure, mut blocked, mut clear) = (0, 0, 0);
+            for t in 0..200_000 {
+                let i = rng.below(mc.positions.len() as u32) as usize;
+                let p = mc.positions[i];
+                // Trial points within the skin; every fourth one pushed to a listed partner's
+                // contact distance, within 10⁻⁴ d, so the band is exercised.
+                let mut q = [
+                    World::wrap(p[0] + rng.symmetric(0.05), w.lx),
+                    p[1] + rng.symmetric(0.05),
+                    World::wrap(p[2] + rng.symmetric(0.05), w.lz),
+                ];
+                let partners: std::vec::Vec<usize> = mc.lists.partners(i).collect();
+                if t % 4 == 0 && !partners.is_empty() {
+                    let j = partners[t / 4 % partners.len()];
+                    let pj = mc.positions[j];
+                    let d = [
+                        World::min_image(q[0] - pj[0], w.lx),
+                        q[1] - pj[1],
+                        World::min_image(q[2] - pj[2], w.lz),
+                    ];
+                    let r = libm::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+                    let k = (1.0 + rng.symmetric(1e-4)) / r;
+                    q = [
+                        World::wrap(pj[0] + d[0] * k, w.lx),
+                        pj[1] + d[1] * k,
+                        World::wrap(pj[2] + d[2] * k, w.lz),
+                    ];
+                }
+                if q[1] < 0.5 {
+                    continue;
+                }
+                let (units, inside) = mc.lists.frame(&w, i, &q);
+                let truth = mc.cells.overlaps(i, &q);
+                match mc.lists.scan(i, &units) {
+                    Scan::Blocked => {
+                        assert!(truth, "scan blocks a free point");
+                        blocked += 1;
+                    }
+                    Scan::Clear if inside => {
+                        assert!(!truth, "scan clears a blocked point");
+                        clear += 1;
+                    }
+                    Scan::Clear => {}
+                    Scan::Unsure => unsure += 1,
+                }
+            }
+            // The band is r² within 10⁻⁵ of contact; a quarter of the points are pushed to within
+            // 10⁻⁴ d of it.
+            assert!(blocked > 20_000 && clear > 20_000, "{blocked} {clear}");
+            assert!(unsure > 100 && unsure < 20_000, "{unsure}");
+        });
+    }
 
     #[test]
     fn list_capacity_covers_the_packing_bound() {
