@@ -93,6 +93,21 @@ fn shift(x: f64, r: f64, l: f64) -> i32 {
     i32::from(d < -0.5 * l) - i32::from(d > 0.5 * l)
 }
 
+/// One group of four slots of [`VerletLists::scan`]: marks in `hit` and `near` the slots closer
+/// to `q` than the band's lower and upper edge. A function of its own, always inlined: as a
+/// closure called twice, a build with LTO and one codegen unit kept it out of line and scalar.
+#[inline(always)]
+fn group(g: &[u32], q: &[u32; 3], hit: &mut [u32; 4], near: &mut [u32; 4]) {
+    for l in 0..4 {
+        let dx = g[l].wrapping_sub(q[0]) as i32 as f32;
+        let dy = g[4 + l].wrapping_sub(q[1]) as i32 as f32;
+        let dz = g[8 + l].wrapping_sub(q[2]) as i32 as f32;
+        let r2 = dx * dx + dy * dy + dz * dz;
+        hit[l] |= u32::from(r2 < SURE_HIT);
+        near[l] |= u32::from(r2 < SURE_MISS);
+    }
+}
+
 /// An entry of `back`: the slot of the owner in the partner's list (bits 0–5), and the image of
 /// the owner that the partner's copy holds, as periodic shifts + 1 along x (bits 6–7) and z
 /// (bits 8–9).
@@ -309,23 +324,13 @@ impl<'a> VerletLists<'a> {
         let groups = (self.len[i] as usize).div_ceil(4).max(MIN_SLOTS / 4);
         let rel = &self.rel[i * REL..i * REL + groups * 12];
         let (mut hit, mut near) = ([0u32; 4], [0u32; 4]);
-        let mut test = |g: &[u32]| {
-            for l in 0..4 {
-                let dx = g[l].wrapping_sub(q[0]) as i32 as f32;
-                let dy = g[4 + l].wrapping_sub(q[1]) as i32 as f32;
-                let dz = g[8 + l].wrapping_sub(q[2]) as i32 as f32;
-                let r2 = dx * dx + dy * dy + dz * dz;
-                hit[l] |= u32::from(r2 < SURE_HIT);
-                near[l] |= u32::from(r2 < SURE_MISS);
-            }
-        };
         // The first MIN_SLOTS slots always (a loop of fixed length), then any further groups.
         let (head, tail) = rel.split_at(MIN_SLOTS * 3);
         for g in head.chunks_exact(12) {
-            test(g);
+            group(g, q, &mut hit, &mut near);
         }
         for g in tail.chunks_exact(12) {
-            test(g);
+            group(g, q, &mut hit, &mut near);
         }
         if (hit[0] | hit[1] | hit[2] | hit[3]) != 0 {
             Scan::Blocked
