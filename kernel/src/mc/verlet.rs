@@ -152,9 +152,10 @@ impl Back {
 pub(crate) struct VerletLists<'a> {
     refs: &'a mut [[f64; 3]],
     len: &'a mut [u32],
-    ids: &'a mut [u32],
-    back: &'a mut [u32],
-    rel: &'a mut [u32],
+    /// Partners, back entries and copies of every list (see [`VerletLists::rel`] for the layout).
+    w: &'a mut [u32],
+    /// Particles.
+    n: usize,
     /// Box sides in units, rounded.
     sides: [u32; 2],
     valid: bool,
@@ -162,41 +163,70 @@ pub(crate) struct VerletLists<'a> {
 
 /// Slots every scan reads (the rest of them padding): most lists are shorter, and a scan of fixed
 /// length ends without a mispredicted branch.
-const MIN_SLOTS: usize = 16;
+/// (8 in the unit tests, whose beds have lists of up to ~12: so they exercise the cold slots too;
+/// no result depends on it.)
+const MIN_SLOTS: usize = if cfg!(test) { 8 } else { 16 };
 
-/// Words of `rel` per particle: x, y, z for each slot.
-const REL: usize = 3 * LIST;
+/// Words of a particle's hot block: the copies (x, y, z), partners and back entries of its
+/// first [`MIN_SLOTS`] slots, side by side, so a trial reads one contiguous run of lines.
+const HOT: usize = 5 * MIN_SLOTS;
 
-/// Index in `rel` of the x copy of slot `k` of particle `i` (y and z follow at +4 and +8): slots
-/// come in groups of four, each group's x, y and z words side by side.
-#[inline(always)]
-fn at(i: usize, k: usize) -> usize {
-    i * REL + 3 * k - 2 * (k % 4)
-}
+/// Words of a particle's cold block: the same for its other slots (rarely used).
+const COLD: usize = 5 * (LIST - MIN_SLOTS);
 
 impl<'a> VerletLists<'a> {
     /// Words of storage for `n` particles (besides `n` vectors of references).
     pub(crate) fn words(n: usize) -> usize {
-        n + (2 * LIST + REL) * n
+        n + (HOT + COLD) * n
     }
 
     /// Lists over `words` (of [`VerletLists::words`] words) and `refs`, in `world`.
     pub(crate) fn new(world: &World, refs: &'a mut [[f64; 3]], words: &'a mut [u32]) -> Self {
         let n = refs.len();
-        let (len, rest) = words.split_at_mut(n);
-        let (ids, rest) = rest.split_at_mut(LIST * n);
-        let (back, rel) = rest.split_at_mut(LIST * n);
+        let (len, w) = words.split_at_mut(n);
         VerletLists {
             refs,
             len,
-            ids,
-            back,
-            rel,
+            w,
+            n,
             sides: [
                 libm::round(world.lx * UNIT) as i64 as u32,
                 libm::round(world.lz * UNIT) as i64 as u32,
             ],
             valid: false,
+        }
+    }
+
+    /// Index of the x copy of slot `k` of particle `i` (y and z follow at +4 and +8): slots come
+    /// in groups of four, each group's x, y and z words side by side; the first MIN_SLOTS in the
+    /// particle's hot block, the rest in its cold block after all hot ones.
+    #[inline(always)]
+    fn rel(&self, i: usize, k: usize) -> usize {
+        let group = 3 * k - 2 * (k % 4);
+        if k < MIN_SLOTS {
+            i * HOT + group
+        } else {
+            self.n * HOT + i * COLD + group - 3 * MIN_SLOTS
+        }
+    }
+
+    /// Index of the partner in slot `k` of `i`'s list.
+    #[inline(always)]
+    fn id(&self, i: usize, k: usize) -> usize {
+        if k < MIN_SLOTS {
+            i * HOT + 3 * MIN_SLOTS + k
+        } else {
+            self.n * HOT + i * COLD + 3 * (LIST - MIN_SLOTS) + k - MIN_SLOTS
+        }
+    }
+
+    /// Index of the [`Back`] entry of slot `k` of `i`'s list.
+    #[inline(always)]
+    fn bk(&self, i: usize, k: usize) -> usize {
+        if k < MIN_SLOTS {
+            i * HOT + 4 * MIN_SLOTS + k
+        } else {
+            self.n * HOT + i * COLD + 4 * (LIST - MIN_SLOTS) + k - MIN_SLOTS
         }
     }
 
@@ -223,13 +253,14 @@ impl<'a> VerletLists<'a> {
             let r = self.refs[i];
             let mut k = 0;
             let mut full = false;
-            let (refs, ids) = (&*self.refs, &mut self.ids[i * LIST..(i + 1) * LIST]);
+            let mut found = [0u32; LIST];
+            let refs = &*self.refs;
             cells.for_each_within(&r, SEARCH, |j| {
                 if j != i && world.distance2(&r, &refs[j]) < REACH * REACH {
                     if k == LIST {
                         full = true;
                     } else {
-                        ids[k] = j as u32;
+                        found[k] = j as u32;
                         k += 1;
                     }
                 }
@@ -237,26 +268,33 @@ impl<'a> VerletLists<'a> {
             if full {
                 return;
             }
+            for (slot, &j) in found[..k].iter().enumerate() {
+                let at = self.id(i, slot);
+                self.w[at] = j;
+            }
             self.len[i] = k as u32;
         }
         // The lists are symmetric: find each particle in its partners' lists, then the copies
         // (each one's image goes into the partner's entry, which the partner's moves use).
         for i in 0..positions.len() {
             for k in 0..self.len[i] as usize {
-                let j = self.ids[i * LIST + k] as usize;
-                let theirs = &self.ids[j * LIST..j * LIST + self.len[j] as usize];
-                let Some(b) = theirs.iter().position(|&m| m as usize == i) else {
+                let j = self.w[self.id(i, k)] as usize;
+                let Some(b) =
+                    (0..self.len[j] as usize).find(|&b| self.w[self.id(j, b)] as usize == i)
+                else {
                     return;
                 };
-                self.back[i * LIST + k] = b as u32;
+                let at = self.bk(i, k);
+                self.w[at] = b as u32;
             }
         }
         for i in 0..positions.len() {
             for k in 0..self.len[i] as usize {
-                let j = self.ids[i * LIST + k] as usize;
-                let b = Back::slot(self.back[i * LIST + k]);
+                let j = self.w[self.id(i, k)] as usize;
+                let b = Back::slot(self.w[self.bk(i, k)]);
                 let image = self.copy(world, i, k, &positions[j]);
-                self.back[j * LIST + b] |= image;
+                let at = self.bk(j, b);
+                self.w[at] |= image;
             }
             self.pad_from(i, self.len[i] as usize);
         }
@@ -269,10 +307,10 @@ impl<'a> VerletLists<'a> {
     fn copy(&mut self, world: &World, i: usize, k: usize, p: &[f64; 3]) -> u32 {
         let r = &self.refs[i];
         let (sx, sz) = (shift(p[0], r[0], world.lx), shift(p[2], r[2], world.lz));
-        let a = at(i, k);
-        self.rel[a] = fixed(p[0]).wrapping_add((sx as u32).wrapping_mul(self.sides[0]));
-        self.rel[a + 4] = fixed(p[1]);
-        self.rel[a + 8] = fixed(p[2]).wrapping_add((sz as u32).wrapping_mul(self.sides[1]));
+        let a = self.rel(i, k);
+        self.w[a] = fixed(p[0]).wrapping_add((sx as u32).wrapping_mul(self.sides[0]));
+        self.w[a + 4] = fixed(p[1]);
+        self.w[a + 8] = fixed(p[2]).wrapping_add((sz as u32).wrapping_mul(self.sides[1]));
         Back::image(sx, sz)
     }
 
@@ -289,10 +327,10 @@ impl<'a> VerletLists<'a> {
     /// `i` (its x and z are irrelevant then).
     #[inline]
     fn pad(&mut self, i: usize, k: usize) {
-        let a = at(i, k);
-        self.rel[a] = 0;
-        self.rel[a + 4] = fixed(self.refs[i][1]).wrapping_add(1 << 31);
-        self.rel[a + 8] = 0;
+        let a = self.rel(i, k);
+        self.w[a] = 0;
+        self.w[a + 4] = fixed(self.refs[i][1]).wrapping_add(1 << 31);
+        self.w[a + 8] = 0;
     }
 
     /// `q` (a trial position of `i`) in units as the image nearest `i`'s reference, and whether
@@ -322,10 +360,11 @@ impl<'a> VerletLists<'a> {
     #[inline]
     pub(crate) fn scan(&self, i: usize, q: &[u32; 3]) -> Scan {
         let groups = (self.len[i] as usize).div_ceil(4).max(MIN_SLOTS / 4);
-        let rel = &self.rel[i * REL..i * REL + groups * 12];
         let (mut hit, mut near) = ([0u32; 4], [0u32; 4]);
         // The first MIN_SLOTS slots always (a loop of fixed length), then any further groups.
-        let (head, tail) = rel.split_at(MIN_SLOTS * 3);
+        let head = &self.w[i * HOT..i * HOT + 3 * MIN_SLOTS];
+        let cold = self.n * HOT + i * COLD;
+        let tail = &self.w[cold..cold + (groups - MIN_SLOTS / 4) * 12];
         for g in head.chunks_exact(12) {
             group(g, q, &mut hit, &mut near);
         }
@@ -346,17 +385,15 @@ impl<'a> VerletLists<'a> {
     pub(crate) fn prefetch(&self, i: usize) {
         hint::prefetch(self.refs, i);
         hint::prefetch(self.len, i);
-        hint::prefetch(self.rel, i * REL);
-        hint::prefetch(self.rel, i * REL + 16);
-        hint::prefetch(self.rel, i * REL + 32);
+        for line in 0..HOT.div_ceil(16) {
+            hint::prefetch(self.w, i * HOT + 16 * line);
+        }
     }
 
     /// The partners of `i`, in no particular order.
     #[inline]
     pub(crate) fn partners(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
-        self.ids[i * LIST..i * LIST + self.len[i] as usize]
-            .iter()
-            .map(|&j| j as usize)
+        (0..self.len[i] as usize).map(move |k| self.w[self.id(i, k)] as usize)
     }
 
     /// After an accepted move of `i` from `p` to `q` (already in `positions` and `cells`): within
@@ -389,21 +426,35 @@ impl<'a> VerletLists<'a> {
         let zs = [z.wrapping_sub(sz), z, z.wrapping_add(sz), z];
         let y = fixed(q[1]);
         let wrap = Back::image(wx, wz).wrapping_sub(Back::image(0, 0));
-        let n = self.len[i] as usize;
-        let back = &mut self.back[i * LIST..i * LIST + n];
+        let len = self.len[i] as usize;
         if wrap != 0 {
-            for e in back.iter_mut() {
-                *e = e.wrapping_add(wrap);
+            for k in 0..len {
+                let at = self.bk(i, k);
+                self.w[at] = self.w[at].wrapping_add(wrap);
             }
         }
-        let (ids, back) = (&self.ids[i * LIST..i * LIST + n], &*back);
-        for (&j, &e) in ids.iter().zip(back) {
-            let a = at(j as usize, Back::slot(e));
-            let c = &mut self.rel[a..a + 9];
-            c[0] = xs[Back::x(e)];
-            c[4] = y;
-            c[8] = zs[Back::z(e)];
+        // The hot slots as one run of entries, then any cold ones.
+        let hot = len.min(MIN_SLOTS);
+        for k in 0..hot {
+            let base = i * HOT + 3 * MIN_SLOTS;
+            let (j, e) = (self.w[base + k], self.w[base + MIN_SLOTS + k]);
+            self.store(j as usize, e, &xs, y, &zs);
         }
+        for k in hot..len {
+            let (j, e) = (self.w[self.id(i, k)], self.w[self.bk(i, k)]);
+            self.store(j as usize, e, &xs, y, &zs);
+        }
+    }
+
+    /// Writes the mover's new position into slot `Back::slot(e)` of `j`'s list, as the image `e`
+    /// names (`xs`, `zs`: the x and z of the position shifted by −1, 0, +1 box sides).
+    #[inline(always)]
+    fn store(&mut self, j: usize, e: u32, xs: &[u32; 4], y: u32, zs: &[u32; 4]) {
+        let a = self.rel(j, Back::slot(e));
+        let c = &mut self.w[a..a + 9];
+        c[0] = xs[Back::x(e)];
+        c[4] = y;
+        c[8] = zs[Back::z(e)];
     }
 
     fn relist(
@@ -416,18 +467,19 @@ impl<'a> VerletLists<'a> {
     ) {
         // Take i out of every partner's list: its slot gets the list's last entry.
         for k in 0..self.len[i] as usize {
-            let j = self.ids[i * LIST + k] as usize;
-            let b = Back::slot(self.back[i * LIST + k]);
+            let j = self.w[self.id(i, k)] as usize;
+            let b = Back::slot(self.w[self.bk(i, k)]);
             let last = self.len[j] as usize - 1;
             if b != last {
-                let (m, c) = (self.ids[j * LIST + last], self.back[j * LIST + last]);
-                self.ids[j * LIST + b] = m;
-                self.back[j * LIST + b] = c;
-                let theirs = &mut self.back[m as usize * LIST + Back::slot(c)];
-                *theirs = Back::with_slot(*theirs, b);
-                let (from, to) = (at(j, last), at(j, b));
+                let (m, c) = (self.w[self.id(j, last)], self.w[self.bk(j, last)]);
+                let (at_id, at_bk) = (self.id(j, b), self.bk(j, b));
+                self.w[at_id] = m;
+                self.w[at_bk] = c;
+                let theirs = self.bk(m as usize, Back::slot(c));
+                self.w[theirs] = Back::with_slot(self.w[theirs], b);
+                let (from, to) = (self.rel(j, last), self.rel(j, b));
                 for axis in 0..3 {
-                    self.rel[to + 4 * axis] = self.rel[from + 4 * axis];
+                    self.w[to + 4 * axis] = self.w[from + 4 * axis];
                 }
             }
             self.pad(j, last);
@@ -460,16 +512,18 @@ impl<'a> VerletLists<'a> {
         for (a, &j) in found[..count].iter().enumerate() {
             let j = j as usize;
             let b = self.len[j] as usize;
-            self.ids[i * LIST + a] = j as u32;
-            self.ids[j * LIST + b] = i as u32;
+            let (at_i, at_j) = (self.id(i, a), self.id(j, b));
+            self.w[at_i] = j as u32;
+            self.w[at_j] = i as u32;
             self.len[j] = b as u32 + 1;
             if b.is_multiple_of(4) && b >= MIN_SLOTS {
                 self.pad_from(j, b + 1);
             }
             let seen_by_j = self.copy(world, j, b, &q);
             let seen_by_i = self.copy(world, i, a, &positions[j]);
-            self.back[i * LIST + a] = b as u32 | seen_by_j;
-            self.back[j * LIST + b] = a as u32 | seen_by_i;
+            let (at_i, at_j) = (self.bk(i, a), self.bk(j, b));
+            self.w[at_i] = b as u32 | seen_by_j;
+            self.w[at_j] = a as u32 | seen_by_i;
         }
         self.len[i] = count as u32;
         self.pad_from(i, count);
@@ -486,15 +540,19 @@ impl VerletLists<'_> {
         let n = positions.len();
         for i in 0..n {
             let len = self.len[i] as usize;
-            let listed = &self.ids[i * LIST..i * LIST + len];
+            let mut all = [0u32; LIST];
+            for (k, j) in all[..len].iter_mut().enumerate() {
+                *j = self.w[self.id(i, k)];
+            }
+            let listed = &all[..len];
             for j in 0..n {
                 let near = j != i && world.distance2(&self.refs[i], &self.refs[j]) < REACH * REACH;
                 assert_eq!(listed.contains(&(j as u32)), near, "pair {i} {j}");
             }
             for (k, &j) in listed.iter().enumerate() {
-                let (j, b) = (j as usize, Back::slot(self.back[i * LIST + k]));
-                let e = self.back[j * LIST + b];
-                assert_eq!(self.ids[j * LIST + b], i as u32);
+                let (j, b) = (j as usize, Back::slot(self.w[self.bk(i, k)]));
+                let e = self.w[self.bk(j, b)];
+                assert_eq!(self.w[self.id(j, b)], i as u32);
                 assert_eq!(Back::slot(e), k, "back of {i} {k}");
                 // The copy of j in i's list, and the image j's entry says it is.
                 let r = &self.refs[i];
@@ -504,18 +562,18 @@ impl VerletLists<'_> {
                     (Back::x(e), Back::z(e)),
                     ((sx + 1) as usize, (sz + 1) as usize)
                 );
-                let a = at(i, k);
+                let a = self.rel(i, k);
                 let want = [
                     fixed(p[0]).wrapping_add((sx as u32).wrapping_mul(self.sides[0])),
                     fixed(p[1]),
                     fixed(p[2]).wrapping_add((sz as u32).wrapping_mul(self.sides[1])),
                 ];
-                let got = [self.rel[a], self.rel[a + 4], self.rel[a + 8]];
+                let got = [self.w[a], self.w[a + 4], self.w[a + 8]];
                 assert_eq!(got, want, "copy of {j} in {i}'s list");
             }
             for k in len..len.next_multiple_of(4).max(MIN_SLOTS) {
                 assert_eq!(
-                    self.rel[at(i, k) + 4],
+                    self.w[self.rel(i, k) + 4],
                     fixed(self.refs[i][1]).wrapping_add(1 << 31),
                     "pad"
                 );
@@ -572,11 +630,15 @@ mod tests {
         for delta in [0.02, 0.09] {
             with_lists(delta, |mc| {
                 let accepted = mc.accepted;
+                let mut longest = 0;
                 for _ in 0..20 {
                     mc.advance(30_000).unwrap();
                     let w = mc.derived.world;
                     mc.lists.check(&w, mc.positions);
+                    longest = longest.max(*mc.lists.len.iter().max().unwrap() as usize);
                 }
+                // Some lists reach the cold slots.
+                assert!(longest > MIN_SLOTS, "{longest}");
                 assert!(
                     mc.accepted - accepted > 20_000,
                     "{}",
