@@ -319,5 +319,57 @@ fn capi(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, mc_trial, mc_scaling, mc_tap, measures, capi);
+/// Lines of the memory probe: 2²⁴ × 64 bytes = 1 GiB, as much as the N = 10⁶ bed's arrays.
+const PROBE_LINES: usize = 1 << 24;
+
+/// Reads per timed iteration of the memory probe.
+const PROBE_READS: u64 = 100_000;
+
+/// The machine's floor for `mc_scaling` at N = 10⁶: reads of random 64-byte lines of 1 GiB, each
+/// line holding the index of the next (one cycle through all of them). `chase_1`: one read after
+/// the other, the memory latency; `chase_16`: 16 independent chains, what reading a batch of
+/// trials ahead can hope for. A trial on a big bed needs at least a few lines that no cache holds.
+fn memory(c: &mut Criterion) {
+    let mut next = vec![0u32; PROBE_LINES * 16];
+    let mut order: Vec<u32> = (0..PROBE_LINES as u32).collect();
+    let mut s = 0x9e37_79b9_7f4a_7c15_u64;
+    for i in (1..PROBE_LINES).rev() {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        order.swap(i, (s % (i as u64 + 1)) as usize);
+    }
+    for k in 0..PROBE_LINES {
+        next[order[k] as usize * 16] = order[(k + 1) % PROBE_LINES];
+    }
+    drop(order);
+    let mut g = c.benchmark_group("memory");
+    g.throughput(Throughput::Elements(PROBE_READS))
+        .sample_size(20)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(4));
+    let mut at = 0u32;
+    g.bench_function("chase_1", |b| {
+        b.iter(|| {
+            for _ in 0..PROBE_READS {
+                at = next[at as usize * 16];
+            }
+            black_box(at)
+        })
+    });
+    let mut heads: [u32; 16] = core::array::from_fn(|k| (k * PROBE_LINES / 16) as u32);
+    g.bench_function("chase_16", |b| {
+        b.iter(|| {
+            for _ in 0..PROBE_READS / 16 {
+                for h in heads.iter_mut() {
+                    *h = next[*h as usize * 16];
+                }
+            }
+            black_box(heads)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, mc_trial, mc_scaling, mc_tap, measures, capi, memory);
 criterion_main!(benches);
