@@ -14,7 +14,7 @@ use tapsim_kernel::{Error, Storage};
 /// Floats of static storage: enough for [`config`] (checked at run time).
 const FLOATS: usize = 16 * 1024;
 /// Words of static storage.
-const WORDS: usize = 8 * 1024;
+const WORDS: usize = 32 * 1024;
 /// Bytes of the snapshot buffer.
 const SNAPSHOT: usize = 4 * 1024;
 
