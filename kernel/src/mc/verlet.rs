@@ -197,37 +197,72 @@ impl<'a> VerletLists<'a> {
         }
     }
 
+    /// Where slot `k` of particle `i` lives: the start of its block (the particle's hot block for
+    /// the first MIN_SLOTS slots, its cold block after all hot ones for the rest), the slots that
+    /// block holds, and the slot's place in it. A block is the copies (x, y, z) of its slots, then
+    /// their partners, then their back entries.
+    #[inline(always)]
+    fn place(&self, i: usize, k: usize) -> (usize, usize, usize) {
+        if k < MIN_SLOTS {
+            (i * HOT, MIN_SLOTS, k)
+        } else {
+            (self.n * HOT + i * COLD, LIST - MIN_SLOTS, k - MIN_SLOTS)
+        }
+    }
+
     /// Index of the x copy of slot `k` of particle `i` (y and z follow at +4 and +8): slots come
-    /// in groups of four, each group's x, y and z words side by side; the first MIN_SLOTS in the
-    /// particle's hot block, the rest in its cold block after all hot ones.
+    /// in groups of four, each group's x, y and z words side by side.
     #[inline(always)]
     fn rel(&self, i: usize, k: usize) -> usize {
-        let group = 3 * k - 2 * (k % 4);
-        if k < MIN_SLOTS {
-            i * HOT + group
-        } else {
-            self.n * HOT + i * COLD + group - 3 * MIN_SLOTS
-        }
+        let (block, _, k) = self.place(i, k);
+        block + 3 * k - 2 * (k % 4)
     }
 
     /// Index of the partner in slot `k` of `i`'s list.
     #[inline(always)]
     fn id(&self, i: usize, k: usize) -> usize {
-        if k < MIN_SLOTS {
-            i * HOT + 3 * MIN_SLOTS + k
-        } else {
-            self.n * HOT + i * COLD + 3 * (LIST - MIN_SLOTS) + k - MIN_SLOTS
-        }
+        let (block, slots, k) = self.place(i, k);
+        block + 3 * slots + k
     }
 
     /// Index of the [`Back`] entry of slot `k` of `i`'s list.
     #[inline(always)]
     fn bk(&self, i: usize, k: usize) -> usize {
-        if k < MIN_SLOTS {
-            i * HOT + 4 * MIN_SLOTS + k
-        } else {
-            self.n * HOT + i * COLD + 4 * (LIST - MIN_SLOTS) + k - MIN_SLOTS
-        }
+        let (block, slots, k) = self.place(i, k);
+        block + 4 * slots + k
+    }
+
+    /// `p` in units as the image shifted by (`sx`, `sz`) box sides.
+    #[inline(always)]
+    fn units(&self, p: &[f64; 3], sx: i32, sz: i32) -> [u32; 3] {
+        [
+            fixed(p[0]).wrapping_add((sx as u32).wrapping_mul(self.sides[0])),
+            fixed(p[1]),
+            fixed(p[2]).wrapping_add((sz as u32).wrapping_mul(self.sides[1])),
+        ]
+    }
+
+    /// The partners within REACH of `r` (a reference for particle `i`) among the references, or
+    /// `None` if there are more than a list holds.
+    fn within_reach(
+        &self,
+        world: &World,
+        cells: &SlotCells<'_>,
+        i: usize,
+        r: &[f64; 3],
+    ) -> Option<([u32; LIST], usize)> {
+        let (mut found, mut count, mut full) = ([0u32; LIST], 0, false);
+        cells.for_each_within(r, SEARCH, |j| {
+            if j != i && world.distance2(r, &self.refs[j]) < REACH * REACH {
+                if count == LIST {
+                    full = true;
+                } else {
+                    found[count] = j as u32;
+                    count += 1;
+                }
+            }
+        });
+        (!full).then_some((found, count))
     }
 
     /// Whether the lists hold for the current positions.
@@ -250,24 +285,9 @@ impl<'a> VerletLists<'a> {
         }
         self.refs.copy_from_slice(positions);
         for i in 0..positions.len() {
-            let r = self.refs[i];
-            let mut k = 0;
-            let mut full = false;
-            let mut found = [0u32; LIST];
-            let refs = &*self.refs;
-            cells.for_each_within(&r, SEARCH, |j| {
-                if j != i && world.distance2(&r, &refs[j]) < REACH * REACH {
-                    if k == LIST {
-                        full = true;
-                    } else {
-                        found[k] = j as u32;
-                        k += 1;
-                    }
-                }
-            });
-            if full {
+            let Some((found, k)) = self.within_reach(world, cells, i, &self.refs[i]) else {
                 return;
-            }
+            };
             for (slot, &j) in found[..k].iter().enumerate() {
                 let at = self.id(i, slot);
                 self.w[at] = j;
@@ -307,10 +327,10 @@ impl<'a> VerletLists<'a> {
     fn copy(&mut self, world: &World, i: usize, k: usize, p: &[f64; 3]) -> u32 {
         let r = &self.refs[i];
         let (sx, sz) = (shift(p[0], r[0], world.lx), shift(p[2], r[2], world.lz));
-        let a = self.rel(i, k);
-        self.w[a] = fixed(p[0]).wrapping_add((sx as u32).wrapping_mul(self.sides[0]));
-        self.w[a + 4] = fixed(p[1]);
-        self.w[a + 8] = fixed(p[2]).wrapping_add((sz as u32).wrapping_mul(self.sides[1]));
+        let (a, c) = (self.rel(i, k), self.units(p, sx, sz));
+        self.w[a] = c[0];
+        self.w[a + 4] = c[1];
+        self.w[a + 8] = c[2];
         Back::image(sx, sz)
     }
 
@@ -345,12 +365,7 @@ impl<'a> VerletLists<'a> {
             q[2] - r[2] + f64::from(sz) * world.lz,
         ];
         let inside = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] <= SKIN * SKIN;
-        let units = [
-            fixed(q[0]).wrapping_add((sx as u32).wrapping_mul(self.sides[0])),
-            fixed(q[1]),
-            fixed(q[2]).wrapping_add((sz as u32).wrapping_mul(self.sides[1])),
-        ];
-        (units, inside)
+        (self.units(q, sx, sz), inside)
     }
 
     /// Whether a sphere at `q` (in units, from [`VerletLists::frame`]) meets one of `i`'s listed
@@ -397,9 +412,9 @@ impl<'a> VerletLists<'a> {
     }
 
     /// After an accepted move of `i` from `p` to `q` (already in `positions` and `cells`): within
-    /// the skin (`inside`), `i`'s copies in its partners' lists move by the same whole number of
-    /// units as its own rounded position (so they stay exact); beyond it, `q` becomes `i`'s
-    /// reference and its list is rebuilt, with its entries in the others' lists.
+    /// the skin (`inside`), `i`'s copies in its partners' lists become `q` in units, each as the
+    /// image its entry names; beyond it, `q` becomes `i`'s reference and its list is rebuilt,
+    /// with its entries in the others' lists.
     #[allow(clippy::too_many_arguments)]
     #[inline]
     pub(crate) fn moved(
@@ -434,9 +449,8 @@ impl<'a> VerletLists<'a> {
             }
         }
         // The hot slots as one run of entries, then any cold ones.
-        let hot = len.min(MIN_SLOTS);
+        let (hot, base) = (len.min(MIN_SLOTS), self.id(i, 0));
         for k in 0..hot {
-            let base = i * HOT + 3 * MIN_SLOTS;
             let (j, e) = (self.w[base + k], self.w[base + MIN_SLOTS + k]);
             self.store(j as usize, e, &xs, y, &zs);
         }
@@ -487,28 +501,16 @@ impl<'a> VerletLists<'a> {
         }
         self.refs[i] = q;
         self.len[i] = 0;
-        let mut full = false;
-        let mut found = [0u32; LIST];
-        let mut count = 0;
-        let refs = &*self.refs;
-        cells.for_each_within(&q, SEARCH, |j| {
-            if j != i && world.distance2(&q, &refs[j]) < REACH * REACH {
-                if count == LIST {
-                    full = true;
-                } else {
-                    found[count] = j as u32;
-                    count += 1;
-                }
-            }
-        });
-        if full
-            || found[..count]
+        // Every new partner needs a free slot too.
+        let room = |(found, count): &([u32; LIST], usize)| {
+            found[..*count]
                 .iter()
-                .any(|&j| self.len[j as usize] as usize == LIST)
-        {
+                .all(|&j| (self.len[j as usize] as usize) < LIST)
+        };
+        let Some((found, count)) = self.within_reach(world, cells, i, &q).filter(room) else {
             self.valid = false;
             return;
-        }
+        };
         for (a, &j) in found[..count].iter().enumerate() {
             let j = j as usize;
             let b = self.len[j] as usize;
