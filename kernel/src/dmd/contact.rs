@@ -49,7 +49,7 @@ impl History {
 
     /// The storage form of this history (see [`History::load`]).
     #[inline]
-    pub fn store(&self) -> [f64; 7] {
+    pub const fn store(&self) -> [f64; 7] {
         [
             self.alpha_max,
             self.force[0],

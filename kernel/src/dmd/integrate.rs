@@ -26,7 +26,7 @@
 //! The force pass gathers the contacts into batches and evaluates the law on several at once
 //! ([`super::contact::Lanes`]), then adds them to the sums in the fixed order above.
 
-use super::contact::{Lanes, Springs, BATCH};
+use super::contact::{History, Lanes, Springs, BATCH};
 use crate::grid::NeighbourGrid;
 use crate::{Error, World};
 
@@ -360,7 +360,7 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 const FLOOR: u32 = u32::MAX;
 
 /// The history a contact starts from, in storage form.
-const FRESH: [f64; 7] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+const FRESH: [f64; 7] = History::FRESH.store();
 
 /// Contacts gathered by the force pass, evaluated together when the next particle's might not
 /// fit (or at the end): the law's lanes and, per lane, particle i, partner j ([`FLOOR`] for the
