@@ -7,6 +7,8 @@
 //! (on j it is −T), built from the tangential displacement `Δs` of j's contact point relative to
 //! i's. The normal force magnitude N ≥ 0 pushes i along −n.
 
+use super::pair::{F2, U2};
+
 /// History of one contact, kept while α > 0 and deleted when α ≤ 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct History {
@@ -278,11 +280,11 @@ fn cube_root(x: f64) -> f64 {
     (root_c * scale) * series
 }
 
-/// Contacts the force pass's batched law evaluates together, stage by stage (a block; see
-/// [`contact_lanes`]).
+/// Contacts [`contact_lanes`] takes at once (the batched law itself runs over a whole batch, two
+/// lanes at a time).
 pub const LANES: usize = 4;
 
-/// Contacts a [`Lanes`] holds: a multiple of [`LANES`], and room for a particle's 64 pair
+/// Contacts a [`Lanes`] holds: a multiple of [`LANES`] (and so of 2), and room for a particle's 64 pair
 /// contacts (the most [`crate::dmd::DmdConfig::contact_capacity`] allows) and its floor contact.
 pub(crate) const BATCH: usize = 96;
 
@@ -330,16 +332,29 @@ pub(crate) struct Lanes {
     pub sign: [f64; BATCH],
     /// Result: the normal force N (damped).
     pub normal: [f64; BATCH],
+    /// The law's intermediates between its stages.
+    work: Stages,
 }
 
-/// `if c { a } else { b }` on three components.
-#[inline(always)]
-fn pick3(c: bool, a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        if c { a[0] } else { b[0] },
-        if c { a[1] } else { b[1] },
-        if c { a[2] } else { b[2] },
-    ]
+/// Intermediates of [`Lanes::evaluate`], lane by lane.
+#[derive(Clone, Copy, Debug)]
+struct Stages {
+    /// |T| rotated into the tangent plane (0: no force yet).
+    tmag: [f64; BATCH],
+    /// The slip axis, by component.
+    axis: [[f64; BATCH]; 3],
+    /// T* scaled by N/N_old.
+    turning1: [f64; BATCH],
+    /// That T* for a fresh contact (0 after decreasing slip).
+    turning2: [f64; BATCH],
+    /// μN.
+    limit: [f64; BATCH],
+    /// Δs along the axis.
+    along: [f64; BATCH],
+    /// The stiffness's arguments and the stiffness.
+    travelled: [f64; BATCH],
+    room: [f64; BATCH],
+    k: [f64; BATCH],
 }
 
 impl Lanes {
@@ -357,6 +372,17 @@ impl Lanes {
         normal_old: [0.0; BATCH],
         sign: [0.0; BATCH],
         normal: [0.0; BATCH],
+        work: Stages {
+            tmag: [0.0; BATCH],
+            axis: [[0.0; BATCH]; 3],
+            turning1: [0.0; BATCH],
+            turning2: [0.0; BATCH],
+            limit: [0.0; BATCH],
+            along: [0.0; BATCH],
+            travelled: [0.0; BATCH],
+            room: [0.0; BATCH],
+            k: [0.0; BATCH],
+        },
     };
 
     /// Puts a contact's inputs and history into lane `l`.
@@ -408,175 +434,205 @@ impl Lanes {
         [self.t[0][l], self.t[1][l], self.t[2][l]]
     }
 
-    /// The contact law on the first `len` lanes (rounded up to whole blocks): [`normal_force`] (updating α_max), [`damped`] (the result
-    /// in `normal`), then [`tangential`] (updating the history). Every case of the scalar law is
-    /// computed and the lane's own selected, stage by stage over all lanes, so the lanes' chains
-    /// (roots, divisions, the cube root) overlap instead of following each other.
+    /// The contact law on the first `len` lanes (rounded up to a whole pair):
+    /// [`normal_force`] (updating α_max), [`damped`] (the result in `normal`), then
+    /// [`tangential`] (updating the history). Every case of the scalar law is computed and the
+    /// lane's own selected by a mask; each stage runs over all lanes before the next, its
+    /// intermediates kept in [`Stages`], so the lanes' long chains (roots, divisions, the cube
+    /// root) overlap instead of following each other.
     pub fn evaluate(&mut self, s: &Springs, len: usize) {
-        for block in 0..len.div_ceil(LANES).min(BATCH / LANES) {
-            self.block(s, block * LANES);
+        let pairs = len.div_ceil(2).min(BATCH / 2);
+        for p in 0..pairs {
+            self.rotate(s, 2 * p);
+        }
+        for p in 0..pairs {
+            let o = 2 * p;
+            let w = &mut self.work;
+            let k = stiffness2(
+                F2::splat(s.kt0),
+                F2::load(&w.travelled, o),
+                F2::load(&w.room, o),
+            );
+            k.store(&mut w.k, o);
+        }
+        for p in 0..pairs {
+            self.update(s, 2 * p);
         }
     }
 
-    /// [`Lanes::evaluate`] on the lanes `o .. o + LANES`.
+    /// Lanes `o`, `o + 1`: the normal force and dashpot; T rotated into the tangent plane (its
+    /// magnitude, the axis, T zeroed where it was along n); the turning point scaled by N/N_old;
+    /// the projection of Δs on the axis and the arguments of the one stiffness a lane needs.
     #[inline(always)]
-    fn block(&mut self, s: &Springs, o: usize) {
-        let kt0 = s.kt0;
-        // Normal force and dashpot.
-        for l in 0..LANES {
-            let alpha = self.alpha[o + l];
-            let amax = if alpha > self.alpha_max[o + l] {
-                alpha
-            } else {
-                self.alpha_max[o + l]
-            };
-            self.alpha_max[o + l] = amax;
-            let elastic = (s.k1 * alpha)
-                .min(s.k2 * (alpha - s.plastic * amax))
-                .max(0.0);
-            let eta = self.eta[o + l];
-            self.normal[o + l] = if eta == 0.0 {
-                elastic
-            } else {
-                (elastic - eta * self.vn[o + l]).max(0.0)
-            };
+    fn rotate(&mut self, s: &Springs, o: usize) {
+        let (zero, one) = (F2::splat(0.0), F2::splat(1.0));
+        let alpha = F2::load(&self.alpha, o);
+        let old = F2::load(&self.alpha_max, o);
+        let amax = alpha.gt(old).select(alpha, old);
+        amax.store(&mut self.alpha_max, o);
+        let elastic = (F2::splat(s.k1) * alpha)
+            .min(F2::splat(s.k2) * (alpha - F2::splat(s.plastic) * amax))
+            .max(zero);
+        let eta = F2::load(&self.eta, o);
+        let damped = (elastic - eta * F2::load(&self.vn, o)).max(zero);
+        let normal = eta.eq(zero).select(elastic, damped);
+        normal.store(&mut self.normal, o);
+        let t = load3(&self.t, o);
+        let n = load3(&self.n, o);
+        let t2 = dot2(&t, &t);
+        let tn = dot2(&t, &n);
+        let q = [t[0] - tn * n[0], t[1] - tn * n[1], t[2] - tn * n[2]];
+        let p2 = dot2(&q, &q);
+        let (rt, rp) = (t2.sqrt(), p2.sqrt());
+        let has = t2.gt(zero) & p2.gt(zero);
+        let zeroed = t2.gt(zero) & !has;
+        let inv = one / rp;
+        let tmag = has.select(rt, zero);
+        let axis = [
+            has.select(q[0] * inv, zero),
+            has.select(q[1] * inv, zero),
+            has.select(q[2] * inv, zero),
+        ];
+        for (a, &t) in t.iter().enumerate() {
+            zeroed.select(zero, t).store(&mut self.t[a], o);
         }
-        // T's in-plane part p, and |T|², |p|².
-        let (mut t2, mut p2) = ([0.0; LANES], [0.0; LANES]);
-        let mut p = [[0.0; LANES]; 3];
-        for l in 0..LANES {
-            let t = self.force(o + l);
-            let n = [self.n[0][o + l], self.n[1][o + l], self.n[2][o + l]];
-            t2[l] = dot(&t, &t);
-            let tn = dot(&t, &n);
-            let q = [t[0] - tn * n[0], t[1] - tn * n[1], t[2] - tn * n[2]];
-            for a in 0..3 {
-                p[a][l] = q[a];
-            }
-            p2[l] = dot(&q, &q);
+        let nold = F2::load(&self.normal_old, o);
+        let turning = F2::load(&self.turning, o);
+        let tr = nold.gt(zero).select(turning * (normal / nold), turning);
+        let lim = F2::load(&self.mu, o) * normal;
+        let sign = F2::load(&self.sign, o);
+        // Fresh (T = 0): a decreasing sign restarts loading from T* = 0.
+        let tr2 = sign.lt(zero).select(zero, tr);
+        let ds = load3(&self.ds, o);
+        let al = dot2(&ds, &axis);
+        let fresh = tmag.eq(zero);
+        let w = &mut self.work;
+        tmag.store(&mut w.tmag, o);
+        for (a, &x) in axis.iter().enumerate() {
+            x.store(&mut w.axis[a], o);
         }
-        let (mut rt, mut rp) = ([0.0; LANES], [0.0; LANES]);
-        for l in 0..LANES {
-            rt[l] = libm::sqrt(t2[l]);
-            rp[l] = libm::sqrt(p2[l]);
-        }
-        // The rotated magnitude and the axis; T zeroed where it was along n; the turning point
-        // scaled by N/N_old; the arguments of the one stiffness a lane needs.
-        let mut tmag = [0.0; LANES];
-        let mut axis = [[0.0; LANES]; 3];
-        let (mut turning1, mut turning2) = ([0.0; LANES], [0.0; LANES]);
-        let (mut along, mut dir) = ([0.0; LANES], [0.0; LANES]);
-        let (mut travelled, mut room) = ([0.0; LANES], [0.0; LANES]);
-        let mut limit = [0.0; LANES];
-        for l in 0..LANES {
-            let has = (t2[l] > 0.0) & (p2[l] > 0.0);
-            let zeroed = (t2[l] > 0.0) & !has;
-            let inv = 1.0 / rp[l];
-            tmag[l] = if has { rt[l] } else { 0.0 };
-            let ax = [
-                if has { p[0][l] * inv } else { 0.0 },
-                if has { p[1][l] * inv } else { 0.0 },
-                if has { p[2][l] * inv } else { 0.0 },
-            ];
-            for a in 0..3 {
-                axis[a][l] = ax[a];
-                self.t[a][o + l] = if zeroed { 0.0 } else { self.t[a][o + l] };
-            }
-            let normal = self.normal[o + l];
-            let nold = self.normal_old[o + l];
-            let tr = if nold > 0.0 {
-                self.turning[o + l] * (normal / nold)
-            } else {
-                self.turning[o + l]
-            };
-            turning1[l] = tr;
-            let lim = self.mu[o + l] * normal;
-            limit[l] = lim;
-            let sign = self.sign[o + l];
-            // Fresh (T = 0): a decreasing sign restarts loading from T* = 0.
-            let tr2 = if sign < 0.0 { 0.0 } else { tr };
-            turning2[l] = tr2;
-            let ds = [self.ds[0][o + l], self.ds[1][o + l], self.ds[2][o + l]];
-            let al = dot(&ds, &ax);
-            along[l] = al;
-            dir[l] = 1.0f64.copysign(al);
-            let fresh = tmag[l] == 0.0;
-            travelled[l] = if fresh { -tr2 } else { sign * (tmag[l] - tr) };
-            room[l] = if fresh { lim - tr2 } else { lim - sign * tr };
-        }
-        let mut k = [0.0; LANES];
-        for l in 0..LANES {
-            k[l] = stiffness(kt0, travelled[l], room[l]);
-        }
-        // T on both paths, selected; then |T|² for the sliding cap.
-        let mut t = [[0.0; LANES]; 3];
-        let (mut m2, mut turning3, mut sign3) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-        for l in 0..LANES {
-            let (al, d, sign, tm) = (along[l], dir[l], self.sign[o + l], tmag[l]);
-            let ds = [self.ds[0][o + l], self.ds[1][o + l], self.ds[2][o + l]];
-            let reversal = (al != 0.0) & (d != sign);
-            let reversed = if limit[l] - d * tm > 0.0 { kt0 } else { 0.0 };
-            let kk = if al == 0.0 {
-                0.0
-            } else if reversal {
-                reversed
-            } else {
-                k[l]
-            };
-            let scalar = tm + kk * al;
-            let flip = scalar < 0.0;
-            let tr3 = if reversal { tm } else { turning1[l] };
-            let sg3 = if reversal { d } else { sign };
-            turning3[l] = if flip { -tr3 } else { tr3 };
-            sign3[l] = if flip { -sg3 } else { sg3 };
-            let c = scalar - kt0 * al;
-            let ax = [axis[0][l], axis[1][l], axis[2][l]];
-            let turned = [
-                kt0 * ds[0] + c * ax[0],
-                kt0 * ds[1] + c * ax[1],
-                kt0 * ds[2] + c * ax[2],
-            ];
-            let kf = k[l];
-            let fresh = [kf * ds[0], kf * ds[1], kf * ds[2]];
-            let f = pick3(tm == 0.0, fresh, turned);
-            for a in 0..3 {
-                t[a][l] = f[a];
-            }
-            m2[l] = dot(&f, &f);
-        }
-        let mut rm = [0.0; LANES];
-        for l in 0..LANES {
-            rm[l] = libm::sqrt(m2[l]);
-        }
-        for l in 0..LANES {
-            let normal = self.normal[o + l];
-            let lim = limit[l];
-            let scale = lim / rm[l];
-            let cap = m2[l] > lim * lim;
-            let f = [t[0][l], t[1][l], t[2][l]];
-            let capped = pick3(cap, [f[0] * scale, f[1] * scale, f[2] * scale], f);
-            let fresh = tmag[l] == 0.0;
-            let ds = [self.ds[0][o + l], self.ds[1][o + l], self.ds[2][o + l]];
-            let still = fresh & (dot(&ds, &ds) == 0.0);
-            let off = normal <= 0.0;
-            // N ≤ 0: T = 0; fresh without slip: T as rotated; else the new T.
-            let kept = pick3(still, self.force(o + l), capped);
-            let out = pick3(off, [0.0; 3], kept);
-            for (a, &v) in out.iter().enumerate() {
-                self.t[a][o + l] = v;
-            }
-            let sign = self.sign[o + l];
-            let (tr_new, sg_new) = if fresh {
-                (turning2[l], if sign < 0.0 { 1.0 } else { sign })
-            } else {
-                (turning3[l], sign3[l])
-            };
-            let moved = !off & !still;
-            self.turning[o + l] = if moved { tr_new } else { turning1[l] };
-            self.sign[o + l] = if moved { sg_new } else { sign };
-            self.normal_old[o + l] = normal;
-        }
+        tr.store(&mut w.turning1, o);
+        tr2.store(&mut w.turning2, o);
+        lim.store(&mut w.limit, o);
+        al.store(&mut w.along, o);
+        fresh
+            .select(-tr2, sign * (tmag - tr))
+            .store(&mut w.travelled, o);
+        fresh
+            .select(lim - tr2, lim - sign * tr)
+            .store(&mut w.room, o);
     }
+
+    /// Lanes `o`, `o + 1`: T on both paths (fresh, and along the axis with its reversal and zero
+    /// crossing), selected, capped at μN; the new history.
+    #[inline(always)]
+    fn update(&mut self, s: &Springs, o: usize) {
+        let (zero, one) = (F2::splat(0.0), F2::splat(1.0));
+        let kt0 = F2::splat(s.kt0);
+        let w = &self.work;
+        let (al, tm, k, lim) = (
+            F2::load(&w.along, o),
+            F2::load(&w.tmag, o),
+            F2::load(&w.k, o),
+            F2::load(&w.limit, o),
+        );
+        let (turning1, turning2) = (F2::load(&w.turning1, o), F2::load(&w.turning2, o));
+        let axis = load3(&w.axis, o);
+        let d = al.sign_one();
+        let sign = F2::load(&self.sign, o);
+        let ds = load3(&self.ds, o);
+        let reversal = al.ne(zero) & d.ne(sign);
+        let reversed = (lim - d * tm).gt(zero).select(kt0, zero);
+        let kk = al.eq(zero).select(zero, reversal.select(reversed, k));
+        let scalar = tm + kk * al;
+        let flip = scalar.lt(zero);
+        let tr3 = reversal.select(tm, turning1);
+        let sg3 = reversal.select(d, sign);
+        let turning3 = flip.select(-tr3, tr3);
+        let sign3 = flip.select(-sg3, sg3);
+        let c = scalar - kt0 * al;
+        let fresh = tm.eq(zero);
+        let f = [
+            fresh.select(k * ds[0], kt0 * ds[0] + c * axis[0]),
+            fresh.select(k * ds[1], kt0 * ds[1] + c * axis[1]),
+            fresh.select(k * ds[2], kt0 * ds[2] + c * axis[2]),
+        ];
+        let m2 = dot2(&f, &f);
+        // T·1 = T: the factor is selected, not the product, so that LLVM does not move the root,
+        // division and product under a branch on `cap` (a third of a ringing bed's contacts
+        // slide: a coin toss).
+        let cap = m2.gt(lim * lim);
+        let scale = cap.select(lim / m2.sqrt(), one);
+        let normal = F2::load(&self.normal, o);
+        let still = fresh & dot2(&ds, &ds).eq(zero);
+        let off = normal.le(zero);
+        // N ≤ 0: T = 0; fresh without slip: T as rotated; else the new T.
+        let kept = load3(&self.t, o);
+        for a in 0..3 {
+            let capped = f[a] * scale;
+            let out = off.select(zero, still.select(kept[a], capped));
+            out.store(&mut self.t[a], o);
+        }
+        let tr_new = fresh.select(turning2, turning3);
+        let sg_new = fresh.select(sign.lt(zero).select(one, sign), sign3);
+        let moved = !off & !still;
+        moved.select(tr_new, turning1).store(&mut self.turning, o);
+        moved.select(sg_new, sign).store(&mut self.sign, o);
+        normal.store(&mut self.normal_old, o);
+    }
+}
+
+/// Lanes `o`, `o + 1` of three components.
+#[inline(always)]
+fn load3(a: &[[f64; BATCH]; 3], o: usize) -> [F2; 3] {
+    [F2::load(&a[0], o), F2::load(&a[1], o), F2::load(&a[2], o)]
+}
+
+/// [`dot`] on two lanes.
+#[inline(always)]
+fn dot2(a: &[F2; 3], b: &[F2; 3]) -> F2 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// [`stiffness`] on two lanes.
+#[inline(always)]
+fn stiffness2(kt0: F2, travelled: F2, room: F2) -> F2 {
+    let (zero, one) = (F2::splat(0.0), F2::splat(1.0));
+    let base = (one - travelled / room).clamp(0.0, 1.0);
+    let positive = base.gt(zero) & room.gt(zero);
+    let root = cube_root2(positive.select(base, one));
+    positive.select(kt0 * root, zero)
+}
+
+/// [`cube_root`] on two lanes (the same operations; q = E/3 as (683 E) >> 11, exact for E < 2¹¹).
+#[inline(always)]
+fn cube_root2(x: F2) -> F2 {
+    const C1: f64 = 1.0 / 3.0;
+    const C2: f64 = -1.0 / 9.0;
+    const C3: f64 = 5.0 / 81.0;
+    const C4: f64 = -10.0 / 243.0;
+    const C5: f64 = 22.0 / 729.0;
+    const C6: f64 = -154.0 / 6561.0;
+    let bits = x.bits();
+    let biased = bits.shr(52);
+    let q = biased.mul(U2::splat(683)).shr(11);
+    let r = biased.sub(q.mul(U2::splat(3)));
+    let mantissa = bits & U2::splat((1 << 52) - 1);
+    let u = F2::from_bits(mantissa | r.add(U2::splat(1023)).shl(52));
+    let cell = r.shl(7).add(mantissa.shr(45));
+    let [c0, c1] = [
+        CUBE_ROOT_TABLE[(cell.0[0] as usize).min(3 * CELLS - 1)],
+        CUBE_ROOT_TABLE[(cell.0[1] as usize).min(3 * CELLS - 1)],
+    ];
+    let (inv_c, root_c) = (F2([c0[0], c1[0]]), F2([c0[1], c1[1]]));
+    let t = u * inv_c - F2::splat(1.0);
+    let t2 = t * t;
+    let t4 = t2 * t2;
+    let small = t2 * (F2::splat(C2) + t * F2::splat(C3))
+        + t4 * ((F2::splat(C4) + t * F2::splat(C5)) + t2 * F2::splat(C6));
+    let series = F2::splat(1.0) + (t * F2::splat(C1) + small);
+    let scale = F2::from_bits(q.add(U2::splat(1023 - 341)).shl(52));
+    (root_c * scale) * series
 }
 
 /// The contact law on [`LANES`] contacts at once, through the force pass's batched law: for
@@ -594,7 +650,7 @@ pub fn contact_lanes(
     ds: &[[f64; 3]; LANES],
     h: &mut [History; LANES],
 ) -> [f64; LANES] {
-    // In the last block of a full batch, so that the blocks' offsets are exercised too.
+    // In the last lanes of a full batch, so that the offsets are exercised too.
     let o = BATCH - LANES;
     let mut lanes = Lanes::ZERO;
     for l in 0..LANES {

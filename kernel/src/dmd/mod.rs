@@ -18,6 +18,7 @@
 mod config;
 pub mod contact;
 mod integrate;
+mod pair;
 mod protocol;
 mod replay;
 
