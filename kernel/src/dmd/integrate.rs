@@ -363,13 +363,15 @@ const FLOOR: u32 = u32::MAX;
 const FRESH: [f64; 7] = History::FRESH.store();
 
 /// Contacts gathered by the force pass, evaluated together when the next particle's might not
-/// fit (or at the end): the law's lanes and, per lane, particle i, partner j ([`FLOOR`] for the
-/// floor) and the slot its history goes to.
+/// fit (or at the end): the law's lanes and, per lane, particle i and partner j ([`FLOOR`] for
+/// the floor).
 struct Batch {
     lanes: Lanes,
     i: [u32; BATCH],
     j: [u32; BATCH],
-    slot: [u32; BATCH],
+    /// The new slot of the first pair lane; the next pair lanes take the slots after it (the
+    /// pairs are gathered in slot order).
+    slot: usize,
     /// A pair's separation r_j − r_i (minimum image) and its square.
     s: [[f64; BATCH]; 3],
     r2: [f64; BATCH],
@@ -406,17 +408,16 @@ impl Batch {
     ) {
         let len = self.len.min(BATCH);
         let r = scene.r;
-        let last = scene.history.len() - 1;
+        // Cut to indices below `u32::MAX`, so that a new contact's `src` is past its end.
+        let history = &scene.history[..scene.history.len().min(u32::MAX as usize)];
         // The pairs' histories, normals and slips (the floor's were set when gathered).
         for l in 0..len {
             let j = self.j[l];
             if j == FLOOR {
                 continue;
             }
-            let src = self.src[l];
-            let stored = &scene.history[(src as usize).min(last)];
-            let fresh = src == u32::MAX;
-            let h: [f64; 7] = core::array::from_fn(|a| if fresh { FRESH[a] } else { stored[a] });
+            // One bounds test selects the history: a new contact's `src` is out of range.
+            let h = history.get(self.src[l] as usize).unwrap_or(&FRESH);
             let s = [self.s[0][l], self.s[1][l], self.s[2][l]];
             let dist = libm::sqrt(self.r2[l]);
             let alpha = scene.diameter - dist;
@@ -441,10 +442,11 @@ impl Batch {
                 (dv[2] - vn * n[2] - r * spin[2]) * scene.slip_dt,
             ];
             self.lanes
-                .set(l, alpha, vn, scene.eta, scene.mu, &n, &ds, &h);
+                .set(l, alpha, vn, scene.eta, scene.mu, &n, &ds, h);
         }
         let b = &mut self.lanes;
         b.evaluate(&scene.springs, len);
+        let mut slot = self.slot;
         for l in 0..len {
             let t = b.force(l);
             let normal = b.normal[l];
@@ -470,12 +472,13 @@ impl Batch {
                     sj[a] -= f[a];
                     sj[3 + a] += tq[a];
                 }
-                let slot = self.slot[l] as usize;
                 next_history[slot] = b.history(l);
                 next_partner[slot] = j;
+                slot += 1;
             }
         }
         self.len = 0;
+        self.slot = slot;
     }
 }
 
@@ -530,7 +533,7 @@ pub(crate) fn forces(
         lanes: Lanes::ZERO,
         i: [0; BATCH],
         j: [0; BATCH],
-        slot: [0; BATCH],
+        slot: 0,
         s: [[0.0; BATCH]; 3],
         r2: [0.0; BATCH],
         src: [0; BATCH],
@@ -564,15 +567,13 @@ pub(crate) fn forces(
             }
             // Both the list and the old slots ascend by partner: merge (an old partner is
             // normally on the list, so the skip loop hardly ever runs).
-            // Reads are clamped into the arrays and the results selected, so that neither
-            // whether a partner is an old one nor whether old slots are left is a branch.
+            // The read is clamped into the array and `u32::MAX` or-ed in once i's old slots are
+            // used up, by a mask from the sign of `from − old`: as a select or a compound
+            // condition, LLVM makes it a branch, and whether old slots are left is not
+            // predictable.
             let partner_at = |from: usize| {
-                let p = partners[(base + from).min(last)];
-                if from < old {
-                    p
-                } else {
-                    u32::MAX
-                }
+                let left = ((from as i64).wrapping_sub(old as i64) >> 63) as u32;
+                partners[(base + from).min(last)] | !left
             };
             let mut cur = partner_at(from);
             while cur < j {
@@ -592,7 +593,6 @@ pub(crate) fn forces(
             batch.r2[len] = r2;
             batch.i[len] = i as u32;
             batch.j[len] = j;
-            batch.slot[len] = (at + k) as u32;
             len += usize::from(touching);
             k += usize::from(touching);
         }
