@@ -661,31 +661,44 @@ pub(crate) fn step(
     let (hm, hi) = (h / m.mass, h / m.inertia);
     let hg = h * m.gravity;
     let w = &law.world;
-    for i in 0..b.pos.len() {
-        let (v, f) = (&b.vel[i], &b.force[i]);
+    // Zipped, so that no array is bounds-checked per particle.
+    let kick = b
+        .pos
+        .iter()
+        .zip(b.vel.iter().zip(b.force.iter()))
+        .zip(b.omega.iter().zip(b.torque.iter()))
+        .zip(
+            b.next
+                .iter_mut()
+                .zip(b.half.iter_mut().zip(b.sums.iter_mut())),
+        );
+    for (((p, (v, f)), (o, t)), (next, (half, sums))) in kick {
         let vh = [v[0] + f[0] * hm, v[1] + f[1] * hm - hg, v[2] + f[2] * hm];
-        let (o, t) = (&b.omega[i], &b.torque[i]);
         let wh = [o[0] + t[0] * hi, o[1] + t[1] * hi, o[2] + t[2] * hi];
-        let p = &b.pos[i];
-        b.next[i] = [
+        *next = [
             World::wrap(p[0] + vh[0] * dt, w.lx),
             p[1] + vh[1] * dt,
             World::wrap(p[2] + vh[2] * dt, w.lz),
         ];
-        b.half[i] = [vh[0], vh[1], vh[2], wh[0], wh[1], wh[2]];
+        *half = [vh[0], vh[1], vh[2], wh[0], wh[1], wh[2]];
         // The force pass's sums start from zero (scratch: harmless if the step is refused).
-        b.sums[i] = [0.0; 6];
+        *sums = [0.0; 6];
     }
     nb.cover(w, b.next, grid, c.capacity)?;
     core::mem::swap(&mut b.pos, &mut b.next);
     forces(law, b.pos, b.half, b.sums, c, nb, floor, dt);
-    for i in 0..b.pos.len() {
-        let (u, s) = (&b.half[i], &b.sums[i]);
+    let kick = b
+        .half
+        .iter()
+        .zip(b.sums.iter())
+        .zip(b.vel.iter_mut().zip(b.omega.iter_mut()))
+        .zip(b.force.iter_mut().zip(b.torque.iter_mut()));
+    for (((u, s), (vel, omega)), (force, torque)) in kick {
         let (f, t) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
-        b.vel[i] = [u[0] + f[0] * hm, u[1] + f[1] * hm - hg, u[2] + f[2] * hm];
-        b.omega[i] = [u[3] + t[0] * hi, u[4] + t[1] * hi, u[5] + t[2] * hi];
-        b.force[i] = f;
-        b.torque[i] = t;
+        *vel = [u[0] + f[0] * hm, u[1] + f[1] * hm - hg, u[2] + f[2] * hm];
+        *omega = [u[3] + t[0] * hi, u[4] + t[1] * hi, u[5] + t[2] * hi];
+        *force = f;
+        *torque = t;
     }
     Ok(())
 }
