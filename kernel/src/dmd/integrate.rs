@@ -356,15 +356,12 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-/// Partner index of a floor contact in a [`Batch`].
-const FLOOR: u32 = u32::MAX;
-
 /// The history a contact starts from, in storage form.
 const FRESH: [f64; 7] = History::FRESH.store();
 
 /// Contacts gathered by the force pass, evaluated together when the next particle's might not
-/// fit (or at the end): the law's lanes and, per lane, particle i and partner j ([`FLOOR`] for
-/// the floor).
+/// fit (or at the end): the law's lanes and, per lane, particle i and partner j (the floor
+/// contacts, gathered after all pairs, use only i).
 struct Batch {
     lanes: Lanes,
     i: [u32; BATCH],
@@ -394,9 +391,9 @@ struct Scene<'a> {
 }
 
 impl Batch {
-    /// Evaluates the gathered lanes and scatters them in gathering order: i's sums gain f and
-    /// the torque, the partner's lose f and gain the torque (the floor has no sums), the history
-    /// and partner go to the contact's new slot (the floor's history to i's floor history).
+    /// Evaluates the gathered pair contacts and scatters them in gathering order: i's sums gain
+    /// f and the torque, the partner's lose f and gain the torque, the history and partner go
+    /// to the contact's new slot.
     #[inline(never)]
     fn flush(
         &mut self,
@@ -404,18 +401,13 @@ impl Batch {
         sums: &mut [[f64; 6]],
         next_partner: &mut [u32],
         next_history: &mut [[f64; 7]],
-        floor_history: &mut [[f64; 7]],
     ) {
         let len = self.len.min(BATCH);
         let r = scene.r;
         // Cut to indices below `u32::MAX`, so that a new contact's `src` is past its end.
         let history = &scene.history[..scene.history.len().min(u32::MAX as usize)];
-        // The pairs' histories, normals and slips (the floor's were set when gathered).
+        // The histories, normals and slips.
         for l in 0..len {
-            let j = self.j[l];
-            if j == FLOOR {
-                continue;
-            }
             // One bounds test selects the history: a new contact's `src` is out of range.
             let h = history.get(self.src[l] as usize).unwrap_or(&FRESH);
             let s = [self.s[0][l], self.s[1][l], self.s[2][l]];
@@ -427,7 +419,10 @@ impl Batch {
             } else {
                 [0.0, 1.0, 0.0]
             };
-            let (hi, hj) = (&scene.half[self.i[l] as usize], &scene.half[j as usize]);
+            let (hi, hj) = (
+                &scene.half[self.i[l] as usize],
+                &scene.half[self.j[l] as usize],
+            );
             let spin = {
                 let o = [hi[3] + hj[3], hi[4] + hj[4], hi[5] + hj[5]];
                 cross(&o, &n)
@@ -448,38 +443,59 @@ impl Batch {
         b.evaluate(&scene.springs, len);
         let mut slot = self.slot;
         for l in 0..len {
-            let t = b.force(l);
-            let normal = b.normal[l];
-            let n = [b.n[0][l], b.n[1][l], b.n[2][l]];
-            let f = [
-                t[0] - normal * n[0],
-                t[1] - normal * n[1],
-                t[2] - normal * n[2],
-            ];
-            let rn = [r * n[0], r * n[1], r * n[2]];
-            let tq = cross(&rn, &t);
+            let (f, tq) = load(b, l, r);
             let si = &mut sums[self.i[l] as usize];
             for a in 0..3 {
                 si[a] += f[a];
                 si[3 + a] += tq[a];
             }
-            let j = self.j[l];
-            if j == FLOOR {
-                floor_history[self.i[l] as usize] = b.history(l);
-            } else {
-                let sj = &mut sums[j as usize];
-                for a in 0..3 {
-                    sj[a] -= f[a];
-                    sj[3 + a] += tq[a];
-                }
-                next_history[slot] = b.history(l);
-                next_partner[slot] = j;
-                slot += 1;
+            let sj = &mut sums[self.j[l] as usize];
+            for a in 0..3 {
+                sj[a] -= f[a];
+                sj[3 + a] += tq[a];
             }
+            next_history[slot] = b.history(l);
+            next_partner[slot] = self.j[l];
+            slot += 1;
         }
         self.len = 0;
         self.slot = slot;
     }
+
+    /// Evaluates the gathered floor contacts (set when gathered) and scatters them in gathering
+    /// order: i's sums gain f and the torque, the history goes to i's floor history.
+    #[inline(never)]
+    fn flush_floor(&mut self, scene: &Scene<'_>, sums: &mut [[f64; 6]], floor: &mut [[f64; 7]]) {
+        let len = self.len.min(BATCH);
+        let b = &mut self.lanes;
+        b.evaluate(&scene.springs, len);
+        for l in 0..len {
+            let (f, tq) = load(b, l, scene.r);
+            let i = self.i[l] as usize;
+            let si = &mut sums[i];
+            for a in 0..3 {
+                si[a] += f[a];
+                si[3 + a] += tq[a];
+            }
+            floor[i] = b.history(l);
+        }
+        self.len = 0;
+    }
+}
+
+/// What lane `l`'s contact does to i: the force `T − N n` and the torque `R n × T`.
+#[inline(always)]
+fn load(b: &Lanes, l: usize, r: f64) -> ([f64; 3], [f64; 3]) {
+    let t = b.force(l);
+    let normal = b.normal[l];
+    let n = [b.n[0][l], b.n[1][l], b.n[2][l]];
+    let f = [
+        t[0] - normal * n[0],
+        t[1] - normal * n[1],
+        t[2] - normal * n[2],
+    ];
+    let rn = [r * n[0], r * n[1], r * n[2]];
+    (f, cross(&rn, &t))
 }
 
 /// Forces and torques at `pos` from the contacts among the listed pairs (lists covering `pos`,
@@ -508,8 +524,8 @@ pub(crate) fn forces(
     let cut = touch2(w);
     let d2 = w.diameter * w.diameter;
     let (sure, band) = (d2 * (1.0 - 1e-9), d2 * 2e-9);
-    // The most pair contacts a particle can have (checked by `cover`), and its floor contact.
-    let per_particle = c.capacity.min(BATCH - 1) + 1;
+    // The most pair contacts a particle can have (checked by `cover`).
+    let per_particle = c.capacity.min(BATCH);
     // The last slot (the slot arrays are never empty).
     let last = c.partner.len() - 1;
     let partners = &*c.partner;
@@ -542,10 +558,9 @@ pub(crate) fn forces(
     let mut at = 0usize;
     for i in 0..pos.len() {
         if batch.len + per_particle > BATCH {
-            batch.flush(&scene, sums, c.next_partner, c.next_history, c.floor);
+            batch.flush(&scene, sums, c.next_partner, c.next_history);
         }
-        let (pi, hi) = (pos[i], half[i]);
-        let (vi, oi) = ([hi[0], hi[1], hi[2]], [hi[3], hi[4], hi[5]]);
+        let pi = pos[i];
         // i's slots, sliced once (one bounds check per particle, not per contact).
         let old = c.count[i] as usize;
         let base = c.start[i] as usize;
@@ -599,43 +614,51 @@ pub(crate) fn forces(
         batch.len = len;
         c.count[i] = k as u32;
         at += k;
-
-        // The floor: a sphere of infinite mass and radius below i, n = −ŷ; the slip and the
-        // normal velocity as v_rel = ẏ_f ŷ − v_i − R ω_i × n gives them.
-        let alpha = r - (pi[1] - floor.height);
-        if alpha > 0.0 {
-            let h = if c.floor_on[i] == 1 {
-                c.floor[i]
-            } else {
-                FRESH
-            };
-            let n = [0.0, -1.0, 0.0];
-            let spin = cross(&oi, &n);
-            let rel = [
-                -vi[0] - r * spin[0],
-                floor.velocity - vi[1] - r * spin[1],
-                -vi[2] - r * spin[2],
-            ];
-            let ds = [rel[0] * slip_dt, 0.0, rel[2] * slip_dt];
-            batch.lanes.set(
-                len,
-                alpha,
-                vi[1] - floor.velocity,
-                law.eta_floor,
-                law.mu_floor,
-                &n,
-                &ds,
-                &h,
-            );
-            batch.i[len] = i as u32;
-            batch.j[len] = FLOOR;
-            batch.len = len + 1;
-            c.floor_on[i] = 1;
-        } else {
-            c.floor_on[i] = 0;
-        }
     }
-    batch.flush(&scene, sums, c.next_partner, c.next_history, c.floor);
+    batch.flush(&scene, sums, c.next_partner, c.next_history);
+
+    // The floor: a sphere of infinite mass and radius below i, n = −ŷ; the slip and the normal
+    // velocity as v_rel = ẏ_f ŷ − v_i − R ω_i × n gives them. In a pass of its own: nothing
+    // adds to i's sums after i's own contacts, so its floor contact is still the last term.
+    for (i, (pi, hi)) in pos.iter().zip(half.iter()).enumerate() {
+        let alpha = r - (pi[1] - floor.height);
+        if alpha <= 0.0 {
+            c.floor_on[i] = 0;
+            continue;
+        }
+        if batch.len == BATCH {
+            batch.flush_floor(&scene, sums, c.floor);
+        }
+        let (vi, oi) = ([hi[0], hi[1], hi[2]], [hi[3], hi[4], hi[5]]);
+        let h = if c.floor_on[i] == 1 {
+            c.floor[i]
+        } else {
+            FRESH
+        };
+        let n = [0.0, -1.0, 0.0];
+        let spin = cross(&oi, &n);
+        let rel = [
+            -vi[0] - r * spin[0],
+            floor.velocity - vi[1] - r * spin[1],
+            -vi[2] - r * spin[2],
+        ];
+        let ds = [rel[0] * slip_dt, 0.0, rel[2] * slip_dt];
+        let len = batch.len;
+        batch.lanes.set(
+            len,
+            alpha,
+            vi[1] - floor.velocity,
+            law.eta_floor,
+            law.mu_floor,
+            &n,
+            &ds,
+            &h,
+        );
+        batch.i[len] = i as u32;
+        batch.len = len + 1;
+        c.floor_on[i] = 1;
+    }
+    batch.flush_floor(&scene, sums, c.floor);
     core::mem::swap(&mut c.start, &mut c.next_start);
     core::mem::swap(&mut c.partner, &mut c.next_partner);
     core::mem::swap(&mut c.history, &mut c.next_history);
