@@ -386,8 +386,6 @@ struct Scene<'a> {
     springs: Springs,
     r: f64,
     slip_dt: f64,
-    eta: f64,
-    mu: f64,
 }
 
 impl Batch {
@@ -436,13 +434,29 @@ impl Batch {
                 (dv[1] - vn * n[1] - r * spin[1]) * scene.slip_dt,
                 (dv[2] - vn * n[2] - r * spin[2]) * scene.slip_dt,
             ];
-            self.lanes
-                .set(l, alpha, vn, scene.eta, scene.mu, &n, &ds, h);
+            // `Lanes::set` without η and μ (set for every lane before the pairs).
+            let b = &mut self.lanes;
+            b.alpha[l] = alpha;
+            b.vn[l] = vn;
+            for a in 0..3 {
+                b.n[a][l] = n[a];
+                b.ds[a][l] = ds[a];
+                b.t[a][l] = h[1 + a];
+            }
+            b.alpha_max[l] = h[0];
+            b.turning[l] = h[4];
+            b.normal_old[l] = h[5];
+            b.sign[l] = h[6];
         }
         let b = &mut self.lanes;
         b.evaluate(&scene.springs, len);
-        let mut slot = self.slot;
-        for l in 0..len {
+        // The new slots, in gathering order (zipped: no bounds check per lane; they are long
+        // enough, at most i·capacity being taken before particle i).
+        debug_assert!(self.slot + len <= next_history.len().min(next_partner.len()));
+        let slots = next_history[self.slot..]
+            .iter_mut()
+            .zip(next_partner[self.slot..].iter_mut());
+        for (l, (history, partner)) in (0..len).zip(slots) {
             let (f, tq) = load(b, l, r);
             let si = &mut sums[self.i[l] as usize];
             for a in 0..3 {
@@ -454,12 +468,11 @@ impl Batch {
                 sj[a] -= f[a];
                 sj[3 + a] += tq[a];
             }
-            next_history[slot] = b.history(l);
-            next_partner[slot] = self.j[l];
-            slot += 1;
+            *history = b.history(l);
+            *partner = self.j[l];
         }
+        self.slot += len;
         self.len = 0;
-        self.slot = slot;
     }
 
     /// Evaluates the gathered floor contacts (set when gathered) and scatters them in gathering
@@ -542,8 +555,6 @@ pub(crate) fn forces(
         springs,
         r,
         slip_dt,
-        eta: law.eta_pair,
-        mu: law.mu,
     };
     let mut batch = Batch {
         lanes: Lanes::ZERO,
@@ -555,6 +566,10 @@ pub(crate) fn forces(
         src: [0; BATCH],
         len: 0,
     };
+    // Every lane holds the pairs' η and μ (the pair flush does not write them; only the floor
+    // pass, after all pairs, writes others).
+    batch.lanes.eta = [law.eta_pair; BATCH];
+    batch.lanes.mu = [law.mu; BATCH];
     let mut at = 0usize;
     for i in 0..pos.len() {
         if batch.len + per_particle > BATCH {
