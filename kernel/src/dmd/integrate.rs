@@ -24,7 +24,9 @@
 //! check and the force pass agree to the bit.
 //!
 //! The force pass gathers the contacts into batches and evaluates the law on several at once
-//! ([`super::contact::Lanes`]), then adds them to the sums in the fixed order above.
+//! ([`super::contact::Lanes`]), then adds them to the sums in the fixed order above. The floor
+//! contacts are gathered in a second pass, after every pair: nothing adds to i's sums after
+//! i's own pair contacts, so its floor contact is still the last term of its sums.
 
 use super::contact::{History, Lanes, Springs, BATCH};
 use crate::grid::NeighbourGrid;
@@ -516,11 +518,12 @@ fn load(b: &Lanes, l: usize, r: f64) -> ([f64; 3], [f64; 3]) {
 /// in `half`, summed into `sums` (which the caller has zeroed); writes the new contact slots and
 /// swaps them in. Cannot fail.
 ///
-/// The contacts are found in the fixed order (particle i, its partners ascending, then its
-/// floor contact) and gathered without a branch (every list entry is written to the next lane,
-/// which only a touching one keeps), evaluated together ([`Lanes::evaluate`]), then added to
-/// the sums in that same order: each sum receives the same terms in the same order as one
-/// contact after the other would give it.
+/// The pair contacts are found in the fixed order (particle i, its partners ascending) and
+/// gathered without a branch (every list entry is written to the next lane, which only a
+/// touching one keeps), evaluated together ([`Lanes::evaluate`]), then added to the sums in that
+/// same order; the floor contacts follow in a pass of their own (particle by particle, each the
+/// last term of its particle's sums). So each sum receives the same terms in the same order as
+/// one contact after the other (i's pairs, then i's floor contact) would give it.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn forces(
     law: &Law,
