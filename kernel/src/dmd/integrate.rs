@@ -24,7 +24,9 @@
 //! check and the force pass agree to the bit.
 //!
 //! The force pass gathers the contacts into batches and evaluates the law on several at once
-//! ([`super::contact::Lanes`]), then adds them to the sums in the fixed order above.
+//! ([`super::contact::Lanes`]), then adds them to the sums in the fixed order above. The floor
+//! contacts are gathered in a second pass, after every pair: nothing adds to i's sums after
+//! i's own pair contacts, so its floor contact is still the last term of its sums.
 
 use super::contact::{History, Lanes, Springs, BATCH};
 use crate::grid::NeighbourGrid;
@@ -356,20 +358,19 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
-/// Partner index of a floor contact in a [`Batch`].
-const FLOOR: u32 = u32::MAX;
-
 /// The history a contact starts from, in storage form.
 const FRESH: [f64; 7] = History::FRESH.store();
 
 /// Contacts gathered by the force pass, evaluated together when the next particle's might not
-/// fit (or at the end): the law's lanes and, per lane, particle i, partner j ([`FLOOR`] for the
-/// floor) and the slot its history goes to.
+/// fit (or at the end): the law's lanes and, per lane, particle i and partner j (the floor
+/// contacts, gathered after all pairs, use only i).
 struct Batch {
     lanes: Lanes,
     i: [u32; BATCH],
     j: [u32; BATCH],
-    slot: [u32; BATCH],
+    /// The new slot of the first pair lane; the next pair lanes take the slots after it (the
+    /// pairs are gathered in slot order).
+    slot: usize,
     /// A pair's separation r_j − r_i (minimum image) and its square.
     s: [[f64; BATCH]; 3],
     r2: [f64; BATCH],
@@ -387,14 +388,12 @@ struct Scene<'a> {
     springs: Springs,
     r: f64,
     slip_dt: f64,
-    eta: f64,
-    mu: f64,
 }
 
 impl Batch {
-    /// Evaluates the gathered lanes and scatters them in gathering order: i's sums gain f and
-    /// the torque, the partner's lose f and gain the torque (the floor has no sums), the history
-    /// and partner go to the contact's new slot (the floor's history to i's floor history).
+    /// Evaluates the gathered pair contacts and scatters them in gathering order: i's sums gain
+    /// f and the torque, the partner's lose f and gain the torque, the history and partner go
+    /// to the contact's new slot.
     #[inline(never)]
     fn flush(
         &mut self,
@@ -402,21 +401,15 @@ impl Batch {
         sums: &mut [[f64; 6]],
         next_partner: &mut [u32],
         next_history: &mut [[f64; 7]],
-        floor_history: &mut [[f64; 7]],
     ) {
         let len = self.len.min(BATCH);
         let r = scene.r;
-        let last = scene.history.len() - 1;
-        // The pairs' histories, normals and slips (the floor's were set when gathered).
+        // Cut to indices below `u32::MAX`, so that a new contact's `src` is past its end.
+        let history = &scene.history[..scene.history.len().min(u32::MAX as usize)];
+        // The histories, normals and slips.
         for l in 0..len {
-            let j = self.j[l];
-            if j == FLOOR {
-                continue;
-            }
-            let src = self.src[l];
-            let stored = &scene.history[(src as usize).min(last)];
-            let fresh = src == u32::MAX;
-            let h: [f64; 7] = core::array::from_fn(|a| if fresh { FRESH[a] } else { stored[a] });
+            // One bounds test selects the history: a new contact's `src` is out of range.
+            let h = history.get(self.src[l] as usize).unwrap_or(&FRESH);
             let s = [self.s[0][l], self.s[1][l], self.s[2][l]];
             let dist = libm::sqrt(self.r2[l]);
             let alpha = scene.diameter - dist;
@@ -426,7 +419,10 @@ impl Batch {
             } else {
                 [0.0, 1.0, 0.0]
             };
-            let (hi, hj) = (&scene.half[self.i[l] as usize], &scene.half[j as usize]);
+            let (hi, hj) = (
+                &scene.half[self.i[l] as usize],
+                &scene.half[self.j[l] as usize],
+            );
             let spin = {
                 let o = [hi[3] + hj[3], hi[4] + hj[4], hi[5] + hj[5]];
                 cross(&o, &n)
@@ -440,43 +436,81 @@ impl Batch {
                 (dv[1] - vn * n[1] - r * spin[1]) * scene.slip_dt,
                 (dv[2] - vn * n[2] - r * spin[2]) * scene.slip_dt,
             ];
-            self.lanes
-                .set(l, alpha, vn, scene.eta, scene.mu, &n, &ds, &h);
+            // `Lanes::set` without η and μ (set for every lane before the pairs).
+            let b = &mut self.lanes;
+            b.alpha[l] = alpha;
+            b.vn[l] = vn;
+            for a in 0..3 {
+                b.n[a][l] = n[a];
+                b.ds[a][l] = ds[a];
+                b.t[a][l] = h[1 + a];
+            }
+            b.alpha_max[l] = h[0];
+            b.turning[l] = h[4];
+            b.normal_old[l] = h[5];
+            b.sign[l] = h[6];
         }
         let b = &mut self.lanes;
         b.evaluate(&scene.springs, len);
-        for l in 0..len {
-            let t = b.force(l);
-            let normal = b.normal[l];
-            let n = [b.n[0][l], b.n[1][l], b.n[2][l]];
-            let f = [
-                t[0] - normal * n[0],
-                t[1] - normal * n[1],
-                t[2] - normal * n[2],
-            ];
-            let rn = [r * n[0], r * n[1], r * n[2]];
-            let tq = cross(&rn, &t);
+        // The new slots, in gathering order (zipped: no bounds check per lane; they are long
+        // enough, at most i·capacity being taken before particle i).
+        debug_assert!(self.slot + len <= next_history.len().min(next_partner.len()));
+        let slots = next_history[self.slot..]
+            .iter_mut()
+            .zip(next_partner[self.slot..].iter_mut());
+        for (l, (history, partner)) in (0..len).zip(slots) {
+            let (f, tq) = load(b, l, r);
             let si = &mut sums[self.i[l] as usize];
             for a in 0..3 {
                 si[a] += f[a];
                 si[3 + a] += tq[a];
             }
-            let j = self.j[l];
-            if j == FLOOR {
-                floor_history[self.i[l] as usize] = b.history(l);
-            } else {
-                let sj = &mut sums[j as usize];
-                for a in 0..3 {
-                    sj[a] -= f[a];
-                    sj[3 + a] += tq[a];
-                }
-                let slot = self.slot[l] as usize;
-                next_history[slot] = b.history(l);
-                next_partner[slot] = j;
+            let sj = &mut sums[self.j[l] as usize];
+            for a in 0..3 {
+                sj[a] -= f[a];
+                sj[3 + a] += tq[a];
             }
+            *history = b.history(l);
+            *partner = self.j[l];
+        }
+        self.slot += len;
+        self.len = 0;
+    }
+
+    /// Evaluates the gathered floor contacts (set when gathered) and scatters them in gathering
+    /// order: i's sums gain f and the torque, the history goes to i's floor history.
+    #[inline(never)]
+    fn flush_floor(&mut self, scene: &Scene<'_>, sums: &mut [[f64; 6]], floor: &mut [[f64; 7]]) {
+        let len = self.len.min(BATCH);
+        let b = &mut self.lanes;
+        b.evaluate(&scene.springs, len);
+        for l in 0..len {
+            let (f, tq) = load(b, l, scene.r);
+            let i = self.i[l] as usize;
+            let si = &mut sums[i];
+            for a in 0..3 {
+                si[a] += f[a];
+                si[3 + a] += tq[a];
+            }
+            floor[i] = b.history(l);
         }
         self.len = 0;
     }
+}
+
+/// What lane `l`'s contact does to i: the force `T − N n` and the torque `R n × T`.
+#[inline(always)]
+fn load(b: &Lanes, l: usize, r: f64) -> ([f64; 3], [f64; 3]) {
+    let t = b.force(l);
+    let normal = b.normal[l];
+    let n = [b.n[0][l], b.n[1][l], b.n[2][l]];
+    let f = [
+        t[0] - normal * n[0],
+        t[1] - normal * n[1],
+        t[2] - normal * n[2],
+    ];
+    let rn = [r * n[0], r * n[1], r * n[2]];
+    (f, cross(&rn, &t))
 }
 
 /// Forces and torques at `pos` from the contacts among the listed pairs (lists covering `pos`,
@@ -484,11 +518,12 @@ impl Batch {
 /// in `half`, summed into `sums` (which the caller has zeroed); writes the new contact slots and
 /// swaps them in. Cannot fail.
 ///
-/// The contacts are found in the fixed order (particle i, its partners ascending, then its
-/// floor contact) and gathered without a branch (every list entry is written to the next lane,
-/// which only a touching one keeps), evaluated together ([`Lanes::evaluate`]), then added to
-/// the sums in that same order: each sum receives the same terms in the same order as one
-/// contact after the other would give it.
+/// The pair contacts are found in the fixed order (particle i, its partners ascending) and
+/// gathered without a branch (every list entry is written to the next lane, which only a
+/// touching one keeps), evaluated together ([`Lanes::evaluate`]), then added to the sums in that
+/// same order; the floor contacts follow in a pass of their own (particle by particle, each the
+/// last term of its particle's sums). So each sum receives the same terms in the same order as
+/// one contact after the other (i's pairs, then i's floor contact) would give it.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn forces(
     law: &Law,
@@ -505,8 +540,8 @@ pub(crate) fn forces(
     let cut = touch2(w);
     let d2 = w.diameter * w.diameter;
     let (sure, band) = (d2 * (1.0 - 1e-9), d2 * 2e-9);
-    // The most pair contacts a particle can have (checked by `cover`), and its floor contact.
-    let per_particle = c.capacity.min(BATCH - 1) + 1;
+    // The most pair contacts a particle can have (checked by `cover`).
+    let per_particle = c.capacity.min(BATCH);
     // The last slot (the slot arrays are never empty).
     let last = c.partner.len() - 1;
     let partners = &*c.partner;
@@ -523,26 +558,27 @@ pub(crate) fn forces(
         springs,
         r,
         slip_dt,
-        eta: law.eta_pair,
-        mu: law.mu,
     };
     let mut batch = Batch {
         lanes: Lanes::ZERO,
         i: [0; BATCH],
         j: [0; BATCH],
-        slot: [0; BATCH],
+        slot: 0,
         s: [[0.0; BATCH]; 3],
         r2: [0.0; BATCH],
         src: [0; BATCH],
         len: 0,
     };
+    // Every lane holds the pairs' η and μ (the pair flush does not write them; only the floor
+    // pass, after all pairs, writes others).
+    batch.lanes.eta = [law.eta_pair; BATCH];
+    batch.lanes.mu = [law.mu; BATCH];
     let mut at = 0usize;
     for i in 0..pos.len() {
         if batch.len + per_particle > BATCH {
-            batch.flush(&scene, sums, c.next_partner, c.next_history, c.floor);
+            batch.flush(&scene, sums, c.next_partner, c.next_history);
         }
-        let (pi, hi) = (pos[i], half[i]);
-        let (vi, oi) = ([hi[0], hi[1], hi[2]], [hi[3], hi[4], hi[5]]);
+        let pi = pos[i];
         // i's slots, sliced once (one bounds check per particle, not per contact).
         let old = c.count[i] as usize;
         let base = c.start[i] as usize;
@@ -564,15 +600,13 @@ pub(crate) fn forces(
             }
             // Both the list and the old slots ascend by partner: merge (an old partner is
             // normally on the list, so the skip loop hardly ever runs).
-            // Reads are clamped into the arrays and the results selected, so that neither
-            // whether a partner is an old one nor whether old slots are left is a branch.
+            // The read is clamped into the array and `u32::MAX` or-ed in once i's old slots are
+            // used up, by a mask from the sign of `from − old`: as a select or a compound
+            // condition, LLVM makes it a branch, and whether old slots are left is not
+            // predictable.
             let partner_at = |from: usize| {
-                let p = partners[(base + from).min(last)];
-                if from < old {
-                    p
-                } else {
-                    u32::MAX
-                }
+                let left = ((from as i64).wrapping_sub(old as i64) >> 63) as u32;
+                partners[(base + from).min(last)] | !left
             };
             let mut cur = partner_at(from);
             while cur < j {
@@ -592,50 +626,57 @@ pub(crate) fn forces(
             batch.r2[len] = r2;
             batch.i[len] = i as u32;
             batch.j[len] = j;
-            batch.slot[len] = (at + k) as u32;
             len += usize::from(touching);
             k += usize::from(touching);
         }
         batch.len = len;
         c.count[i] = k as u32;
         at += k;
-
-        // The floor: a sphere of infinite mass and radius below i, n = −ŷ; the slip and the
-        // normal velocity as v_rel = ẏ_f ŷ − v_i − R ω_i × n gives them.
-        let alpha = r - (pi[1] - floor.height);
-        if alpha > 0.0 {
-            let h = if c.floor_on[i] == 1 {
-                c.floor[i]
-            } else {
-                FRESH
-            };
-            let n = [0.0, -1.0, 0.0];
-            let spin = cross(&oi, &n);
-            let rel = [
-                -vi[0] - r * spin[0],
-                floor.velocity - vi[1] - r * spin[1],
-                -vi[2] - r * spin[2],
-            ];
-            let ds = [rel[0] * slip_dt, 0.0, rel[2] * slip_dt];
-            batch.lanes.set(
-                len,
-                alpha,
-                vi[1] - floor.velocity,
-                law.eta_floor,
-                law.mu_floor,
-                &n,
-                &ds,
-                &h,
-            );
-            batch.i[len] = i as u32;
-            batch.j[len] = FLOOR;
-            batch.len = len + 1;
-            c.floor_on[i] = 1;
-        } else {
-            c.floor_on[i] = 0;
-        }
     }
-    batch.flush(&scene, sums, c.next_partner, c.next_history, c.floor);
+    batch.flush(&scene, sums, c.next_partner, c.next_history);
+
+    // The floor: a sphere of infinite mass and radius below i, n = −ŷ; the slip and the normal
+    // velocity as v_rel = ẏ_f ŷ − v_i − R ω_i × n gives them. In a pass of its own: nothing
+    // adds to i's sums after i's own contacts, so its floor contact is still the last term.
+    for (i, (pi, hi)) in pos.iter().zip(half.iter()).enumerate() {
+        let alpha = r - (pi[1] - floor.height);
+        if alpha <= 0.0 {
+            c.floor_on[i] = 0;
+            continue;
+        }
+        if batch.len == BATCH {
+            batch.flush_floor(&scene, sums, c.floor);
+        }
+        let (vi, oi) = ([hi[0], hi[1], hi[2]], [hi[3], hi[4], hi[5]]);
+        let h = if c.floor_on[i] == 1 {
+            c.floor[i]
+        } else {
+            FRESH
+        };
+        let n = [0.0, -1.0, 0.0];
+        let spin = cross(&oi, &n);
+        let rel = [
+            -vi[0] - r * spin[0],
+            floor.velocity - vi[1] - r * spin[1],
+            -vi[2] - r * spin[2],
+        ];
+        let ds = [rel[0] * slip_dt, 0.0, rel[2] * slip_dt];
+        let len = batch.len;
+        batch.lanes.set(
+            len,
+            alpha,
+            vi[1] - floor.velocity,
+            law.eta_floor,
+            law.mu_floor,
+            &n,
+            &ds,
+            &h,
+        );
+        batch.i[len] = i as u32;
+        batch.len = len + 1;
+        c.floor_on[i] = 1;
+    }
+    batch.flush_floor(&scene, sums, c.floor);
     core::mem::swap(&mut c.start, &mut c.next_start);
     core::mem::swap(&mut c.partner, &mut c.next_partner);
     core::mem::swap(&mut c.history, &mut c.next_history);
@@ -661,31 +702,44 @@ pub(crate) fn step(
     let (hm, hi) = (h / m.mass, h / m.inertia);
     let hg = h * m.gravity;
     let w = &law.world;
-    for i in 0..b.pos.len() {
-        let (v, f) = (&b.vel[i], &b.force[i]);
+    // Zipped, so that no array is bounds-checked per particle.
+    let kick = b
+        .pos
+        .iter()
+        .zip(b.vel.iter().zip(b.force.iter()))
+        .zip(b.omega.iter().zip(b.torque.iter()))
+        .zip(
+            b.next
+                .iter_mut()
+                .zip(b.half.iter_mut().zip(b.sums.iter_mut())),
+        );
+    for (((p, (v, f)), (o, t)), (next, (half, sums))) in kick {
         let vh = [v[0] + f[0] * hm, v[1] + f[1] * hm - hg, v[2] + f[2] * hm];
-        let (o, t) = (&b.omega[i], &b.torque[i]);
         let wh = [o[0] + t[0] * hi, o[1] + t[1] * hi, o[2] + t[2] * hi];
-        let p = &b.pos[i];
-        b.next[i] = [
+        *next = [
             World::wrap(p[0] + vh[0] * dt, w.lx),
             p[1] + vh[1] * dt,
             World::wrap(p[2] + vh[2] * dt, w.lz),
         ];
-        b.half[i] = [vh[0], vh[1], vh[2], wh[0], wh[1], wh[2]];
+        *half = [vh[0], vh[1], vh[2], wh[0], wh[1], wh[2]];
         // The force pass's sums start from zero (scratch: harmless if the step is refused).
-        b.sums[i] = [0.0; 6];
+        *sums = [0.0; 6];
     }
     nb.cover(w, b.next, grid, c.capacity)?;
     core::mem::swap(&mut b.pos, &mut b.next);
     forces(law, b.pos, b.half, b.sums, c, nb, floor, dt);
-    for i in 0..b.pos.len() {
-        let (u, s) = (&b.half[i], &b.sums[i]);
+    let kick = b
+        .half
+        .iter()
+        .zip(b.sums.iter())
+        .zip(b.vel.iter_mut().zip(b.omega.iter_mut()))
+        .zip(b.force.iter_mut().zip(b.torque.iter_mut()));
+    for (((u, s), (vel, omega)), (force, torque)) in kick {
         let (f, t) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
-        b.vel[i] = [u[0] + f[0] * hm, u[1] + f[1] * hm - hg, u[2] + f[2] * hm];
-        b.omega[i] = [u[3] + t[0] * hi, u[4] + t[1] * hi, u[5] + t[2] * hi];
-        b.force[i] = f;
-        b.torque[i] = t;
+        *vel = [u[0] + f[0] * hm, u[1] + f[1] * hm - hg, u[2] + f[2] * hm];
+        *omega = [u[3] + t[0] * hi, u[4] + t[1] * hi, u[5] + t[2] * hi];
+        *force = f;
+        *torque = t;
     }
     Ok(())
 }
