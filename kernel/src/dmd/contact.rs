@@ -217,6 +217,16 @@ fn stiffness(kt0: f64, travelled: f64, room: f64) -> f64 {
     (kt0 * root) * f64::from(u8::from(positive))
 }
 
+/// Binomial coefficients of (1 + t)^(1/3), t¹ to t⁶ (the cube root's series).
+const SERIES: [f64; 6] = [
+    1.0 / 3.0,
+    -1.0 / 9.0,
+    5.0 / 81.0,
+    -10.0 / 243.0,
+    22.0 / 729.0,
+    -154.0 / 6561.0,
+];
+
 /// Cells per factor of 2 of the cube-root table.
 const CELLS: usize = 128;
 
@@ -255,13 +265,7 @@ const fn cube_root_table() -> [[f64; 2]; 3 * CELLS] {
 /// passes its base 1 − q ≥ 2⁻⁵³ (or 1 where the root is not used).
 #[inline(always)]
 fn cube_root(x: f64) -> f64 {
-    // Binomial coefficients of (1 + t)^(1/3).
-    const C1: f64 = 1.0 / 3.0;
-    const C2: f64 = -1.0 / 9.0;
-    const C3: f64 = 5.0 / 81.0;
-    const C4: f64 = -10.0 / 243.0;
-    const C5: f64 = 22.0 / 729.0;
-    const C6: f64 = -154.0 / 6561.0;
+    let [c1, c2, c3, c4, c5, c6] = SERIES;
     let bits = x.to_bits();
     // Biased exponent E = 3q + r, so x = 2^(3 (q − 341) + r) m.
     let biased = bits >> 52;
@@ -274,8 +278,8 @@ fn cube_root(x: f64) -> f64 {
     // Estrin's scheme, small terms first.
     let t2 = t * t;
     let t4 = t2 * t2;
-    let small = t2 * (C2 + t * C3) + t4 * ((C4 + t * C5) + t2 * C6);
-    let series = 1.0 + (t * C1 + small);
+    let small = t2 * (c2 + t * c3) + t4 * ((c4 + t * c5) + t2 * c6);
+    let series = 1.0 + (t * c1 + small);
     let scale = f64::from_bits((q + 1023 - 341) << 52);
     (root_c * scale) * series
 }
@@ -399,10 +403,24 @@ impl Lanes {
         ds: &[f64; 3],
         h: &[f64; 7],
     ) {
-        self.alpha[l] = alpha;
-        self.vn[l] = vn;
         self.eta[l] = eta;
         self.mu[l] = mu;
+        self.set_kinematics(l, alpha, vn, n, ds, h);
+    }
+
+    /// [`Lanes::set`] but for η and μ (which the pairs share, set once for all lanes).
+    #[inline(always)]
+    pub fn set_kinematics(
+        &mut self,
+        l: usize,
+        alpha: f64,
+        vn: f64,
+        n: &[f64; 3],
+        ds: &[f64; 3],
+        h: &[f64; 7],
+    ) {
+        self.alpha[l] = alpha;
+        self.vn[l] = vn;
         for a in 0..3 {
             self.n[a][l] = n[a];
             self.ds[a][l] = ds[a];
@@ -607,12 +625,7 @@ fn stiffness2(kt0: F2, travelled: F2, room: F2) -> F2 {
 /// [`cube_root`] on two lanes (the same operations; q = E/3 as (683 E) >> 11, exact for E < 2¹¹).
 #[inline(always)]
 fn cube_root2(x: F2) -> F2 {
-    const C1: f64 = 1.0 / 3.0;
-    const C2: f64 = -1.0 / 9.0;
-    const C3: f64 = 5.0 / 81.0;
-    const C4: f64 = -10.0 / 243.0;
-    const C5: f64 = 22.0 / 729.0;
-    const C6: f64 = -154.0 / 6561.0;
+    let [c1, c2, c3, c4, c5, c6] = SERIES.map(F2::splat);
     let bits = x.bits();
     let biased = bits.shr(52);
     let q = biased.mul(U2::splat(683)).shr(11);
@@ -620,17 +633,16 @@ fn cube_root2(x: F2) -> F2 {
     let mantissa = bits & U2::splat((1 << 52) - 1);
     let u = F2::from_bits(mantissa | r.add(U2::splat(1023)).shl(52));
     let cell = r.shl(7).add(mantissa.shr(45));
-    let [c0, c1] = [
+    let [lo, hi] = [
         CUBE_ROOT_TABLE[(cell.0[0] as usize).min(3 * CELLS - 1)],
         CUBE_ROOT_TABLE[(cell.0[1] as usize).min(3 * CELLS - 1)],
     ];
-    let (inv_c, root_c) = (F2([c0[0], c1[0]]), F2([c0[1], c1[1]]));
+    let (inv_c, root_c) = (F2([lo[0], hi[0]]), F2([lo[1], hi[1]]));
     let t = u * inv_c - F2::splat(1.0);
     let t2 = t * t;
     let t4 = t2 * t2;
-    let small = t2 * (F2::splat(C2) + t * F2::splat(C3))
-        + t4 * ((F2::splat(C4) + t * F2::splat(C5)) + t2 * F2::splat(C6));
-    let series = F2::splat(1.0) + (t * F2::splat(C1) + small);
+    let small = t2 * (c2 + t * c3) + t4 * ((c4 + t * c5) + t2 * c6);
+    let series = F2::splat(1.0) + (t * c1 + small);
     let scale = F2::from_bits(q.add(U2::splat(1023 - 341)).shl(52));
     (root_c * scale) * series
 }

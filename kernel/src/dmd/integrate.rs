@@ -436,19 +436,8 @@ impl Batch {
                 (dv[1] - vn * n[1] - r * spin[1]) * scene.slip_dt,
                 (dv[2] - vn * n[2] - r * spin[2]) * scene.slip_dt,
             ];
-            // `Lanes::set` without η and μ (set for every lane before the pairs).
-            let b = &mut self.lanes;
-            b.alpha[l] = alpha;
-            b.vn[l] = vn;
-            for a in 0..3 {
-                b.n[a][l] = n[a];
-                b.ds[a][l] = ds[a];
-                b.t[a][l] = h[1 + a];
-            }
-            b.alpha_max[l] = h[0];
-            b.turning[l] = h[4];
-            b.normal_old[l] = h[5];
-            b.sign[l] = h[6];
+            // η and μ were set for every lane before the pairs.
+            self.lanes.set_kinematics(l, alpha, vn, &n, &ds, h);
         }
         let b = &mut self.lanes;
         b.evaluate(&scene.springs, len);
