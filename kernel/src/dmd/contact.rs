@@ -8,7 +8,6 @@
 //! i's. The normal force magnitude N ≥ 0 pushes i along −n.
 
 use super::pair::{Fx, Ux, W};
-use super::simd::per_lane;
 
 /// History of one contact, kept while α > 0 and deleted when α ≤ 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -511,7 +510,8 @@ impl Lanes {
         let (zero, one) = (Fx::splat(0.0), Fx::splat(1.0));
         let alpha = Fx::load(&self.alpha, o);
         let old = Fx::load(&self.alpha_max, o);
-        let amax = alpha.gt(old).select(alpha, old);
+        // `alpha > old ? alpha : old`, as the scalar law's `if`.
+        let amax = alpha.max(old);
         amax.store(&mut self.alpha_max, o);
         let elastic = (Fx::splat(s.k1) * alpha)
             .min(Fx::splat(s.k2) * (alpha - Fx::splat(s.plastic) * amax))
@@ -528,16 +528,16 @@ impl Lanes {
         let p2 = dotx(&q, &q);
         let (rt, rp) = (t2.sqrt(), p2.sqrt());
         let has = t2.gt(zero) & p2.gt(zero);
-        let zeroed = t2.gt(zero) & !has;
+        let zeroed = has.and_not(t2.gt(zero));
         let inv = one / rp;
-        let tmag = has.select(rt, zero);
+        let tmag = has.or_zero(rt);
         let axis = [
-            has.select(q[0] * inv, zero),
-            has.select(q[1] * inv, zero),
-            has.select(q[2] * inv, zero),
+            has.or_zero(q[0] * inv),
+            has.or_zero(q[1] * inv),
+            has.or_zero(q[2] * inv),
         ];
         for (a, &t) in t.iter().enumerate() {
-            zeroed.select(zero, t).store(&mut self.t[a], o);
+            zeroed.zero_or(t).store(&mut self.t[a], o);
         }
         let nold = Fx::load(&self.normal_old, o);
         let turning = Fx::load(&self.turning, o);
@@ -545,7 +545,7 @@ impl Lanes {
         let lim = Fx::load(&self.mu, o) * normal;
         let sign = Fx::load(&self.sign, o);
         // Fresh (T = 0): a decreasing sign restarts loading from T* = 0.
-        let tr2 = sign.lt(zero).select(zero, tr);
+        let tr2 = sign.lt(zero).zero_or(tr);
         let ds = load3(&self.ds, o);
         let al = dotx(&ds, &axis);
         let fresh = tmag.eq(zero);
@@ -594,14 +594,14 @@ impl Lanes {
         let sign = Fx::load(&self.sign, o);
         let ds = load3(&self.ds, o);
         let reversal = al.ne(zero) & d.ne(sign);
-        let reversed = (lim - d * tm).gt(zero).select(kt0, zero);
-        let kk = al.eq(zero).select(zero, reversal.select(reversed, k));
+        let reversed = (lim - d * tm).gt(zero).or_zero(kt0);
+        let kk = al.eq(zero).zero_or(reversal.select(reversed, k));
         let scalar = tm + kk * al;
         let flip = scalar.lt(zero);
         let tr3 = reversal.select(tm, turning1);
         let sg3 = reversal.select(d, sign);
-        let turning3 = flip.select(-tr3, tr3);
-        let sign3 = flip.select(-sg3, sg3);
+        let turning3 = flip.negate(tr3);
+        let sign3 = flip.negate(sg3);
         let c = scalar - kt0 * al;
         let fresh = tm.eq(zero);
         let f = [
@@ -629,14 +629,16 @@ impl Lanes {
         let kept = load3(&self.t, o);
         for a in 0..3 {
             let capped = g[a] * scale;
-            let out = off.select(zero, still.select(kept[a], capped));
+            let out = off.zero_or(still.select(kept[a], capped));
             out.store(&mut self.t[a], o);
         }
         let tr_new = fresh.select(turning2, turning3);
         let sg_new = fresh.select(sign.lt(zero).select(one, sign), sign3);
-        let moved = !off & !still;
-        moved.select(tr_new, turning1).store(&mut self.turning, o);
-        moved.select(sg_new, sign).store(&mut self.sign, o);
+        let kept_history = off | still;
+        kept_history
+            .select(turning1, tr_new)
+            .store(&mut self.turning, o);
+        kept_history.select(sign, sg_new).store(&mut self.sign, o);
         normal.store(&mut self.normal_old, o);
     }
 }
@@ -675,10 +677,13 @@ fn dotx(a: &[Fx; 3], b: &[Fx; 3]) -> Fx {
 #[inline(always)]
 fn stiffnessx(kt0: Fx, travelled: Fx, room: Fx) -> Fx {
     let (zero, one) = (Fx::splat(0.0), Fx::splat(1.0));
-    let base = (one - travelled / room).clamp(0.0, 1.0);
+    // `max(0)` then `min(1)` for the scalar `clamp(0, 1)`: they differ only where the base is
+    // −0 or NaN (0 here, kept there), which are not positive either way; every result is the
+    // same.
+    let base = (one - travelled / room).max(zero).min(one);
     let positive = base.gt(zero) & room.gt(zero);
     let root = cube_rootx(positive.select(base, one));
-    positive.select(kt0 * root, zero)
+    positive.or_zero(kt0 * root)
 }
 
 /// [`cube_root`] on [`W`] lanes (the same operations; q = E/3 as (683 E) >> 11, exact for E < 2¹¹).
@@ -686,21 +691,23 @@ fn stiffnessx(kt0: Fx, travelled: Fx, room: Fx) -> Fx {
 fn cube_rootx(x: Fx) -> Fx {
     let [c1, c2, c3, c4, c5, c6] = SERIES.map(Fx::splat);
     let bits = x.bits();
-    let biased = bits.shr(52);
-    let q = biased.mul(Ux::splat(683)).shr(11);
+    let biased = bits.shr::<52>();
+    let q = biased.mul(Ux::splat(683)).shr::<11>();
     let r = biased.sub(q.mul(Ux::splat(3)));
     let mantissa = bits & Ux::splat((1 << 52) - 1);
-    let u = Fx::from_bits(mantissa | r.add(Ux::splat(1023)).shl(52));
-    let cell = r.shl(7).add(mantissa.shr(45));
+    let u = Fx::from_bits(mantissa | r.add(Ux::splat(1023)).shl::<52>());
+    let cell = r.shl::<7>().add(mantissa.shr::<45>()).to_array();
     // The table lookups stay one lane at a time (a gather would need AVX2 and is no faster).
-    let e = per_lane!(l => CUBE_ROOT_TABLE[(cell.0[l] as usize).min(3 * CELLS - 1)]);
-    let (inv_c, root_c) = (Fx(per_lane!(l => e[l][0])), Fx(per_lane!(l => e[l][1])));
+    let e: [[f64; 2]; W] =
+        core::array::from_fn(|l| CUBE_ROOT_TABLE[(cell[l] as usize).min(3 * CELLS - 1)]);
+    let inv_c = Fx::from_array(core::array::from_fn(|l| e[l][0]));
+    let root_c = Fx::from_array(core::array::from_fn(|l| e[l][1]));
     let t = u * inv_c - Fx::splat(1.0);
     let t2 = t * t;
     let t4 = t2 * t2;
     let small = t2 * (c2 + t * c3) + t4 * ((c4 + t * c5) + t2 * c6);
     let series = Fx::splat(1.0) + (t * c1 + small);
-    let scale = Fx::from_bits(q.add(Ux::splat(1023 - 341)).shl(52));
+    let scale = Fx::from_bits(q.add(Ux::splat(1023 - 341)).shl::<52>());
     (root_c * scale) * series
 }
 
