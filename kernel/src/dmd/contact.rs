@@ -466,6 +466,85 @@ impl Lanes {
         ]
     }
 
+    /// The pair lanes' inputs from the force pass's gathering, on the first `len` lanes: lane
+    /// `l` is the pair of particles `i[l]` and `j[l]` (separation `s`, its length `dist` and
+    /// `inv` = 1/`dist`), its history the old slot `src[l]` of `history` (fresh where that is
+    /// past the end). Sets α = d − |s|, the unit normal n = s/|s| (ŷ where |s| = 0), the normal
+    /// velocity v_n = (v_j − v_i)·n and the slip Δs = (v_rel − v_n n − R (ω_i + ω_j) × n)·`slip_dt`
+    /// from the half-step velocities `half` (v, then ω), and the history; η and μ are left as
+    /// they are. The histories are copied lane by lane, the rest is packed ([`W`] lanes, the
+    /// velocities gathered into registers), with the scalar operations' order lane by lane.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn kinematics(
+        &mut self,
+        len: usize,
+        (diameter, r, slip_dt): (f64, f64, f64),
+        half: &[[f64; 6]],
+        history: &[[f64; 7]],
+        s: &[[f64; BATCH]; 3],
+        (dist, inv): (&[f64; BATCH], &[f64; BATCH]),
+        (i, j, src): (&[u32; BATCH], &[u32; BATCH], &[u32; BATCH]),
+    ) {
+        const FRESH: [f64; 7] = History::FRESH.store();
+        let len = len.min(BATCH);
+        // Cut to indices below `u32::MAX`, so that a new contact's `src` is past its end: one
+        // bounds test selects the history.
+        let history = &history[..history.len().min(u32::MAX as usize)];
+        for (l, &from) in src.iter().enumerate().take(len) {
+            let h = history.get(from as usize).unwrap_or(&FRESH);
+            self.alpha_max[l] = h[0];
+            for a in 0..3 {
+                self.t[a][l] = h[1 + a];
+            }
+            self.turning[l] = h[4];
+            self.normal_old[l] = h[5];
+            self.sign[l] = h[6];
+        }
+        let (zero, one) = (Fx::splat(0.0), Fx::splat(1.0));
+        let (diameter, r, slip_dt) = (Fx::splat(diameter), Fx::splat(r), Fx::splat(slip_dt));
+        for b in 0..len.div_ceil(W).min(BATCH / W) {
+            let o = W * b;
+            let d = Fx::load(dist, o);
+            (diameter - d).store(&mut self.alpha, o);
+            let inv = Fx::load(inv, o);
+            let sep = load3(s, o);
+            let apart = d.gt(zero);
+            let n = [
+                apart.or_zero(sep[0] * inv),
+                apart.select(sep[1] * inv, one),
+                apart.or_zero(sep[2] * inv),
+            ];
+            let vi: [&[f64; 6]; W] = core::array::from_fn(|l| &half[i[o + l] as usize]);
+            let vj: [&[f64; 6]; W] = core::array::from_fn(|l| &half[j[o + l] as usize]);
+            let at =
+                |v: &[&[f64; 6]; W], c: usize| Fx::from_array(core::array::from_fn(|l| v[l][c]));
+            let omega = [
+                at(&vi, 3) + at(&vj, 3),
+                at(&vi, 4) + at(&vj, 4),
+                at(&vi, 5) + at(&vj, 5),
+            ];
+            let spin = [
+                omega[1] * n[2] - omega[2] * n[1],
+                omega[2] * n[0] - omega[0] * n[2],
+                omega[0] * n[1] - omega[1] * n[0],
+            ];
+            let dv = [
+                at(&vj, 0) - at(&vi, 0),
+                at(&vj, 1) - at(&vi, 1),
+                at(&vj, 2) - at(&vi, 2),
+            ];
+            let vn = dotx(&dv, &n);
+            vn.store(&mut self.vn, o);
+            // The tangential part of v_rel = dv − R (ω_i + ω_j) × n: the spin term is already
+            // in the tangent plane, so only dv loses its normal part.
+            for a in 0..3 {
+                n[a].store(&mut self.n[a], o);
+                (((dv[a] - vn * n[a]) - r * spin[a]) * slip_dt).store(&mut self.ds[a], o);
+            }
+        }
+    }
+
     /// Lane `l`'s tangential force T.
     #[inline(always)]
     pub fn force(&self, l: usize) -> [f64; 3] {

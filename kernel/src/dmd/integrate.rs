@@ -408,42 +408,17 @@ impl Batch {
     ) {
         let len = self.len.min(BATCH);
         let r = scene.r;
-        // Cut to indices below `u32::MAX`, so that a new contact's `src` is past its end.
-        let history = &scene.history[..scene.history.len().min(u32::MAX as usize)];
         distances(&self.r2, &mut self.dist, &mut self.inv, len);
-        // The histories, normals and slips.
-        for l in 0..len {
-            // One bounds test selects the history: a new contact's `src` is out of range.
-            let h = history.get(self.src[l] as usize).unwrap_or(&FRESH);
-            let s = [self.s[0][l], self.s[1][l], self.s[2][l]];
-            let dist = self.dist[l];
-            let alpha = scene.diameter - dist;
-            let n = if dist > 0.0 {
-                let inv = self.inv[l];
-                [s[0] * inv, s[1] * inv, s[2] * inv]
-            } else {
-                [0.0, 1.0, 0.0]
-            };
-            let (hi, hj) = (
-                &scene.half[self.i[l] as usize],
-                &scene.half[self.j[l] as usize],
-            );
-            let spin = {
-                let o = [hi[3] + hj[3], hi[4] + hj[4], hi[5] + hj[5]];
-                cross(&o, &n)
-            };
-            let dv = [hj[0] - hi[0], hj[1] - hi[1], hj[2] - hi[2]];
-            let vn = dot(&dv, &n);
-            // The tangential part of v_rel = dv − R (ω_i + ω_j) × n: the spin term is already
-            // in the tangent plane, so only dv loses its normal part.
-            let ds = [
-                (dv[0] - vn * n[0] - r * spin[0]) * scene.slip_dt,
-                (dv[1] - vn * n[1] - r * spin[1]) * scene.slip_dt,
-                (dv[2] - vn * n[2] - r * spin[2]) * scene.slip_dt,
-            ];
-            // η and μ were set for every lane before the pairs.
-            self.lanes.set_kinematics(l, alpha, vn, &n, &ds, h);
-        }
+        // The histories, normals and slips (η and μ were set for every lane before the pairs).
+        self.lanes.kinematics(
+            len,
+            (scene.diameter, r, scene.slip_dt),
+            scene.half,
+            scene.history,
+            &self.s,
+            (&self.dist, &self.inv),
+            (&self.i, &self.j, &self.src),
+        );
         let b = &mut self.lanes;
         b.evaluate(&scene.springs, len);
         // The new slots, in gathering order (zipped: no bounds check per lane; they are long
