@@ -689,25 +689,19 @@ impl Lanes {
             fresh.select(k * ds[2], kt0 * ds[2] + c * axis[2]),
         ];
         let m2 = dotx(&f, &f);
-        // Capped, T is μN along the elastic trial T_rot + K_T0 Δs (`slide` = μN/|trial|). The
-        // vector and the factor are selected, not the product (f·1 = f), so that LLVM does not
-        // move the products under a branch on `cap` (a third of a ringing bed's contacts slide:
-        // a coin toss).
+        // Capped, T is μN along the elastic trial T_rot + K_T0 Δs (`slide` = μN/|trial|), else
+        // the law's T. A bit-mask select: no branch on `cap` (a third of a ringing bed's
+        // contacts slide: a coin toss).
         let cap = m2.gt(lim * lim);
         let trial = load3(&w.trial, o);
-        let scale = cap.select(Fx::load(&w.slide, o), one);
-        let g = [
-            cap.select(trial[0], f[0]),
-            cap.select(trial[1], f[1]),
-            cap.select(trial[2], f[2]),
-        ];
+        let slide = Fx::load(&w.slide, o);
         let normal = Fx::load(&self.normal, o);
         let still = fresh & dotx(&ds, &ds).eq(zero);
         let off = normal.le(zero);
         // N ≤ 0: T = 0; fresh without slip: T as rotated; else the new T.
         let kept = load3(&self.t, o);
         for a in 0..3 {
-            let capped = g[a] * scale;
+            let capped = cap.select(trial[a] * slide, f[a]);
             let out = off.zero_or(still.select(kept[a], capped));
             out.store(&mut self.t[a], o);
         }
