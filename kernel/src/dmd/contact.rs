@@ -472,8 +472,8 @@ impl Lanes {
     /// past the end). Sets α = d − |s|, the unit normal n = s/|s| (ŷ where |s| = 0), the normal
     /// velocity v_n = (v_j − v_i)·n and the slip Δs = (v_rel − v_n n − R (ω_i + ω_j) × n)·`slip_dt`
     /// from the half-step velocities `half` (v, then ω), and the history; η and μ are left as
-    /// they are. The histories are copied lane by lane, the rest is packed ([`W`] lanes, the
-    /// velocities gathered into registers), with the scalar operations' order lane by lane.
+    /// they are. Packed ([`W`] lanes, the velocities and histories gathered into registers), with
+    /// the scalar operations' order lane by lane.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub fn kinematics(
@@ -491,20 +491,20 @@ impl Lanes {
         // Cut to indices below `u32::MAX`, so that a new contact's `src` is past its end: one
         // bounds test selects the history.
         let history = &history[..history.len().min(u32::MAX as usize)];
-        for (l, &from) in src.iter().enumerate().take(len) {
-            let h = history.get(from as usize).unwrap_or(&FRESH);
-            self.alpha_max[l] = h[0];
-            for a in 0..3 {
-                self.t[a][l] = h[1 + a];
-            }
-            self.turning[l] = h[4];
-            self.normal_old[l] = h[5];
-            self.sign[l] = h[6];
-        }
         let (zero, one) = (Fx::splat(0.0), Fx::splat(1.0));
         let (diameter, r, slip_dt) = (Fx::splat(diameter), Fx::splat(r), Fx::splat(slip_dt));
         for b in 0..len.div_ceil(W).min(BATCH / W) {
             let o = W * b;
+            let h: [&[f64; 7]; W] =
+                core::array::from_fn(|l| history.get(src[o + l] as usize).unwrap_or(&FRESH));
+            let field = |c: usize| Fx::from_array(core::array::from_fn(|l| h[l][c]));
+            field(0).store(&mut self.alpha_max, o);
+            for a in 0..3 {
+                field(1 + a).store(&mut self.t[a], o);
+            }
+            field(4).store(&mut self.turning, o);
+            field(5).store(&mut self.normal_old, o);
+            field(6).store(&mut self.sign, o);
             let d = Fx::load(dist, o);
             (diameter - d).store(&mut self.alpha, o);
             let inv = Fx::load(inv, o);
