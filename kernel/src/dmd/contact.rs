@@ -8,7 +8,6 @@
 //! i's. The normal force magnitude N ≥ 0 pushes i along −n.
 
 use super::pair::{Fx, Ux, W};
-use super::simd::per_lane;
 
 /// History of one contact, kept while α > 0 and deleted when α ≤ 0.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -467,6 +466,85 @@ impl Lanes {
         ]
     }
 
+    /// The pair lanes' inputs from the force pass's gathering, on the first `len` lanes: lane
+    /// `l` is the pair of particles `i[l]` and `j[l]` (separation `s`, its length `dist` and
+    /// `inv` = 1/`dist`), its history the old slot `src[l]` of `history` (fresh where that is
+    /// past the end). Sets α = d − |s|, the unit normal n = s/|s| (ŷ where |s| = 0), the normal
+    /// velocity v_n = (v_j − v_i)·n and the slip Δs = (v_rel − v_n n − R (ω_i + ω_j) × n)·`slip_dt`
+    /// from the half-step velocities `half` (v, then ω), and the history; η and μ are left as
+    /// they are. Packed ([`W`] lanes, the velocities and histories gathered into registers), with
+    /// the scalar operations' order lane by lane.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn kinematics(
+        &mut self,
+        len: usize,
+        (diameter, r, slip_dt): (f64, f64, f64),
+        half: &[[f64; 6]],
+        history: &[[f64; 7]],
+        s: &[[f64; BATCH]; 3],
+        (dist, inv): (&[f64; BATCH], &[f64; BATCH]),
+        (i, j, src): (&[u32; BATCH], &[u32; BATCH], &[u32; BATCH]),
+    ) {
+        const FRESH: [f64; 7] = History::FRESH.store();
+        let len = len.min(BATCH);
+        // Cut to indices below `u32::MAX`, so that a new contact's `src` is past its end: one
+        // bounds test selects the history.
+        let history = &history[..history.len().min(u32::MAX as usize)];
+        let (zero, one) = (Fx::splat(0.0), Fx::splat(1.0));
+        let (diameter, r, slip_dt) = (Fx::splat(diameter), Fx::splat(r), Fx::splat(slip_dt));
+        for b in 0..len.div_ceil(W).min(BATCH / W) {
+            let o = W * b;
+            let h: [&[f64; 7]; W] =
+                core::array::from_fn(|l| history.get(src[o + l] as usize).unwrap_or(&FRESH));
+            let field = |c: usize| Fx::from_array(core::array::from_fn(|l| h[l][c]));
+            field(0).store(&mut self.alpha_max, o);
+            for a in 0..3 {
+                field(1 + a).store(&mut self.t[a], o);
+            }
+            field(4).store(&mut self.turning, o);
+            field(5).store(&mut self.normal_old, o);
+            field(6).store(&mut self.sign, o);
+            let d = Fx::load(dist, o);
+            (diameter - d).store(&mut self.alpha, o);
+            let inv = Fx::load(inv, o);
+            let sep = load3(s, o);
+            let apart = d.gt(zero);
+            let n = [
+                apart.or_zero(sep[0] * inv),
+                apart.select(sep[1] * inv, one),
+                apart.or_zero(sep[2] * inv),
+            ];
+            let vi: [&[f64; 6]; W] = core::array::from_fn(|l| &half[i[o + l] as usize]);
+            let vj: [&[f64; 6]; W] = core::array::from_fn(|l| &half[j[o + l] as usize]);
+            let at =
+                |v: &[&[f64; 6]; W], c: usize| Fx::from_array(core::array::from_fn(|l| v[l][c]));
+            let omega = [
+                at(&vi, 3) + at(&vj, 3),
+                at(&vi, 4) + at(&vj, 4),
+                at(&vi, 5) + at(&vj, 5),
+            ];
+            let spin = [
+                omega[1] * n[2] - omega[2] * n[1],
+                omega[2] * n[0] - omega[0] * n[2],
+                omega[0] * n[1] - omega[1] * n[0],
+            ];
+            let dv = [
+                at(&vj, 0) - at(&vi, 0),
+                at(&vj, 1) - at(&vi, 1),
+                at(&vj, 2) - at(&vi, 2),
+            ];
+            let vn = dotx(&dv, &n);
+            vn.store(&mut self.vn, o);
+            // The tangential part of v_rel = dv − R (ω_i + ω_j) × n: the spin term is already
+            // in the tangent plane, so only dv loses its normal part.
+            for a in 0..3 {
+                n[a].store(&mut self.n[a], o);
+                (((dv[a] - vn * n[a]) - r * spin[a]) * slip_dt).store(&mut self.ds[a], o);
+            }
+        }
+    }
+
     /// Lane `l`'s tangential force T.
     #[inline(always)]
     pub fn force(&self, l: usize) -> [f64; 3] {
@@ -511,7 +589,8 @@ impl Lanes {
         let (zero, one) = (Fx::splat(0.0), Fx::splat(1.0));
         let alpha = Fx::load(&self.alpha, o);
         let old = Fx::load(&self.alpha_max, o);
-        let amax = alpha.gt(old).select(alpha, old);
+        // `alpha > old ? alpha : old`, as the scalar law's `if`.
+        let amax = alpha.max(old);
         amax.store(&mut self.alpha_max, o);
         let elastic = (Fx::splat(s.k1) * alpha)
             .min(Fx::splat(s.k2) * (alpha - Fx::splat(s.plastic) * amax))
@@ -528,16 +607,16 @@ impl Lanes {
         let p2 = dotx(&q, &q);
         let (rt, rp) = (t2.sqrt(), p2.sqrt());
         let has = t2.gt(zero) & p2.gt(zero);
-        let zeroed = t2.gt(zero) & !has;
+        let zeroed = has.and_not(t2.gt(zero));
         let inv = one / rp;
-        let tmag = has.select(rt, zero);
+        let tmag = has.or_zero(rt);
         let axis = [
-            has.select(q[0] * inv, zero),
-            has.select(q[1] * inv, zero),
-            has.select(q[2] * inv, zero),
+            has.or_zero(q[0] * inv),
+            has.or_zero(q[1] * inv),
+            has.or_zero(q[2] * inv),
         ];
         for (a, &t) in t.iter().enumerate() {
-            zeroed.select(zero, t).store(&mut self.t[a], o);
+            zeroed.zero_or(t).store(&mut self.t[a], o);
         }
         let nold = Fx::load(&self.normal_old, o);
         let turning = Fx::load(&self.turning, o);
@@ -545,7 +624,7 @@ impl Lanes {
         let lim = Fx::load(&self.mu, o) * normal;
         let sign = Fx::load(&self.sign, o);
         // Fresh (T = 0): a decreasing sign restarts loading from T* = 0.
-        let tr2 = sign.lt(zero).select(zero, tr);
+        let tr2 = sign.lt(zero).zero_or(tr);
         let ds = load3(&self.ds, o);
         let al = dotx(&ds, &axis);
         let fresh = tmag.eq(zero);
@@ -594,14 +673,14 @@ impl Lanes {
         let sign = Fx::load(&self.sign, o);
         let ds = load3(&self.ds, o);
         let reversal = al.ne(zero) & d.ne(sign);
-        let reversed = (lim - d * tm).gt(zero).select(kt0, zero);
-        let kk = al.eq(zero).select(zero, reversal.select(reversed, k));
+        let reversed = (lim - d * tm).gt(zero).or_zero(kt0);
+        let kk = al.eq(zero).zero_or(reversal.select(reversed, k));
         let scalar = tm + kk * al;
         let flip = scalar.lt(zero);
         let tr3 = reversal.select(tm, turning1);
         let sg3 = reversal.select(d, sign);
-        let turning3 = flip.select(-tr3, tr3);
-        let sign3 = flip.select(-sg3, sg3);
+        let turning3 = flip.negate(tr3);
+        let sign3 = flip.negate(sg3);
         let c = scalar - kt0 * al;
         let fresh = tm.eq(zero);
         let f = [
@@ -610,33 +689,29 @@ impl Lanes {
             fresh.select(k * ds[2], kt0 * ds[2] + c * axis[2]),
         ];
         let m2 = dotx(&f, &f);
-        // Capped, T is μN along the elastic trial T_rot + K_T0 Δs (`slide` = μN/|trial|). The
-        // vector and the factor are selected, not the product (f·1 = f), so that LLVM does not
-        // move the products under a branch on `cap` (a third of a ringing bed's contacts slide:
-        // a coin toss).
+        // Capped, T is μN along the elastic trial T_rot + K_T0 Δs (`slide` = μN/|trial|), else
+        // the law's T. A bit-mask select: no branch on `cap` (a third of a ringing bed's
+        // contacts slide: a coin toss).
         let cap = m2.gt(lim * lim);
         let trial = load3(&w.trial, o);
-        let scale = cap.select(Fx::load(&w.slide, o), one);
-        let g = [
-            cap.select(trial[0], f[0]),
-            cap.select(trial[1], f[1]),
-            cap.select(trial[2], f[2]),
-        ];
+        let slide = Fx::load(&w.slide, o);
         let normal = Fx::load(&self.normal, o);
         let still = fresh & dotx(&ds, &ds).eq(zero);
         let off = normal.le(zero);
         // N ≤ 0: T = 0; fresh without slip: T as rotated; else the new T.
         let kept = load3(&self.t, o);
         for a in 0..3 {
-            let capped = g[a] * scale;
-            let out = off.select(zero, still.select(kept[a], capped));
+            let capped = cap.select(trial[a] * slide, f[a]);
+            let out = off.zero_or(still.select(kept[a], capped));
             out.store(&mut self.t[a], o);
         }
         let tr_new = fresh.select(turning2, turning3);
         let sg_new = fresh.select(sign.lt(zero).select(one, sign), sign3);
-        let moved = !off & !still;
-        moved.select(tr_new, turning1).store(&mut self.turning, o);
-        moved.select(sg_new, sign).store(&mut self.sign, o);
+        let kept_history = off | still;
+        kept_history
+            .select(turning1, tr_new)
+            .store(&mut self.turning, o);
+        kept_history.select(sign, sg_new).store(&mut self.sign, o);
         normal.store(&mut self.normal_old, o);
     }
 }
@@ -675,10 +750,13 @@ fn dotx(a: &[Fx; 3], b: &[Fx; 3]) -> Fx {
 #[inline(always)]
 fn stiffnessx(kt0: Fx, travelled: Fx, room: Fx) -> Fx {
     let (zero, one) = (Fx::splat(0.0), Fx::splat(1.0));
-    let base = (one - travelled / room).clamp(0.0, 1.0);
+    // `max(0)` then `min(1)` for the scalar `clamp(0, 1)`: they differ only where the base is
+    // −0 or NaN (0 here, kept there), which are not positive either way; every result is the
+    // same.
+    let base = (one - travelled / room).max(zero).min(one);
     let positive = base.gt(zero) & room.gt(zero);
     let root = cube_rootx(positive.select(base, one));
-    positive.select(kt0 * root, zero)
+    positive.or_zero(kt0 * root)
 }
 
 /// [`cube_root`] on [`W`] lanes (the same operations; q = E/3 as (683 E) >> 11, exact for E < 2¹¹).
@@ -686,21 +764,23 @@ fn stiffnessx(kt0: Fx, travelled: Fx, room: Fx) -> Fx {
 fn cube_rootx(x: Fx) -> Fx {
     let [c1, c2, c3, c4, c5, c6] = SERIES.map(Fx::splat);
     let bits = x.bits();
-    let biased = bits.shr(52);
-    let q = biased.mul(Ux::splat(683)).shr(11);
+    let biased = bits.shr::<52>();
+    let q = biased.mul(Ux::splat(683)).shr::<11>();
     let r = biased.sub(q.mul(Ux::splat(3)));
     let mantissa = bits & Ux::splat((1 << 52) - 1);
-    let u = Fx::from_bits(mantissa | r.add(Ux::splat(1023)).shl(52));
-    let cell = r.shl(7).add(mantissa.shr(45));
+    let u = Fx::from_bits(mantissa | r.add(Ux::splat(1023)).shl::<52>());
+    let cell = r.shl::<7>().add(mantissa.shr::<45>()).to_array();
     // The table lookups stay one lane at a time (a gather would need AVX2 and is no faster).
-    let e = per_lane!(l => CUBE_ROOT_TABLE[(cell.0[l] as usize).min(3 * CELLS - 1)]);
-    let (inv_c, root_c) = (Fx(per_lane!(l => e[l][0])), Fx(per_lane!(l => e[l][1])));
+    let e: [[f64; 2]; W] =
+        core::array::from_fn(|l| CUBE_ROOT_TABLE[(cell[l] as usize).min(3 * CELLS - 1)]);
+    let inv_c = Fx::from_array(core::array::from_fn(|l| e[l][0]));
+    let root_c = Fx::from_array(core::array::from_fn(|l| e[l][1]));
     let t = u * inv_c - Fx::splat(1.0);
     let t2 = t * t;
     let t4 = t2 * t2;
     let small = t2 * (c2 + t * c3) + t4 * ((c4 + t * c5) + t2 * c6);
     let series = Fx::splat(1.0) + (t * c1 + small);
-    let scale = Fx::from_bits(q.add(Ux::splat(1023 - 341)).shl(52));
+    let scale = Fx::from_bits(q.add(Ux::splat(1023 - 341)).shl::<52>());
     (root_c * scale) * series
 }
 
