@@ -14,3 +14,15 @@ pub(crate) fn prefetch<T>(slice: &[T], i: usize) {
     #[cfg(not(target_feature = "sse"))]
     let _ = (slice, i);
 }
+
+/// Asks for the cache line of `slice[i]` to be written soon (an out-of-range `i` is ignored),
+/// without waiting for it: `prefetchw` where the build has it, else as [`prefetch`].
+#[inline(always)]
+pub(crate) fn prefetch_write<T>(slice: &[T], i: usize) {
+    #[cfg(target_feature = "sse")]
+    if let Some(x) = slice.get(i) {
+        safe_arch::prefetch_et0(x);
+    }
+    #[cfg(not(target_feature = "sse"))]
+    let _ = (slice, i);
+}

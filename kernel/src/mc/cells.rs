@@ -42,13 +42,27 @@ impl<'a> SlotCells<'a> {
         crate::hint::prefetch(self.at, i);
     }
 
-    /// Requests the line of particle `i`'s slot (written by an accepted move); reads `i`'s
-    /// [`SlotCells::prefetch_index`] line, so best once it is in cache.
+    /// Requests for writing the line of particle `i`'s slot; reads `i`'s
+    /// [`SlotCells::prefetch_index`] line.
     #[inline(always)]
-    pub(crate) fn prefetch_slot(&self, i: usize) {
+    pub(crate) fn prefetch_slot_write(&self, i: usize) {
         if let Some(&[c, s]) = self.at.get(i) {
-            crate::hint::prefetch(self.pos, c as usize * self.capacity + s as usize);
+            crate::hint::prefetch_write(self.pos, c as usize * self.capacity + s as usize);
         }
+    }
+
+    /// The cell that would hold `p`, for a particle now at `from`, if it has room: the cell, and
+    /// whether it is `from`'s. [`SlotCells::room`] without reading the particle's cell index.
+    #[inline]
+    pub(crate) fn room_from(&self, from: &[f64; 3], p: &[f64; 3]) -> Option<(usize, bool)> {
+        let (c, old) = (self.dims.cell_of(p), self.dims.cell_of(from));
+        (c == old || (self.count[c] as usize) < self.capacity).then_some((c, c == old))
+    }
+
+    /// The cell particle `i` is in.
+    #[inline(always)]
+    pub(crate) fn cell(&self, i: usize) -> usize {
+        self.at[i][0] as usize
     }
 
     pub(crate) fn clear(&mut self) {

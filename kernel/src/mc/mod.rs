@@ -8,6 +8,7 @@
 
 mod cells;
 mod config;
+mod defer;
 mod draws;
 mod replay;
 mod verlet;
@@ -22,6 +23,7 @@ use crate::storage::Carver;
 use crate::{Error, Storage, StorageSize, World};
 use cells::SlotCells;
 use config::Derived;
+use defer::{Deferred, Move};
 use draws::{Draw, Drawer};
 use verlet::{Scan, VerletLists};
 
@@ -160,9 +162,6 @@ impl Settle {
     };
 }
 
-/// How many trials ahead of its run a trial's cell slot is requested (see `Mc::run_batch`).
-const SLOT_AHEAD: usize = 4;
-
 /// The trials of one batch that the draws did not reject: (index in the batch, draws).
 type Batch = heapless::Vec<(u32, Draw), { draws::BATCH }>;
 
@@ -217,6 +216,11 @@ pub struct Mc<'a> {
     accepted: u64,
     taps: u64,
     samples: u64,
+    /// From this many particles on, trials are pipelined (see `Mc::run_trials`); tests lower it.
+    warm_from: usize,
+    /// Accepted moves that waited (see `defer`).
+    #[cfg(test)]
+    waited: u64,
 }
 
 impl<'a> Mc<'a> {
@@ -274,6 +278,9 @@ impl<'a> Mc<'a> {
             accepted: 0,
             taps: 0,
             samples: 0,
+            warm_from: draws::WARM_FROM,
+            #[cfg(test)]
+            waited: 0,
         })
     }
 
@@ -753,7 +760,7 @@ impl<'a> Mc<'a> {
             gravity: self.config.gravity,
             beta: self.config.beta,
         };
-        let warm = self.positions.len() >= draws::WARM_FROM;
+        let warm = self.positions.len() >= self.warm_from;
         let start = self.rng.clone();
         let mut batches = [const { Batch::new() }; 3];
         let total = n.div_ceil(draws::BATCH as u64);
@@ -769,14 +776,16 @@ impl<'a> Mc<'a> {
         // Count in registers; the counters are settled once per call.
         let mut accepted = 0u64;
         let mut done = 0u64;
+        let mut defer = Deferred::new(&self.derived.world, warm);
         for b in 0..total {
             if b + 2 < total {
                 let slot = &mut batches[((b + 2) % 3) as usize];
                 self.draw_batch(&drawer, slot, size(b + 2));
             }
             let (now, next) = (&batches[(b % 3) as usize], &batches[((b + 1) % 3) as usize]);
-            if let Err(t) = self.run_batch(now, next, warm, &mut accepted) {
+            if let Err(t) = self.run_batch(now, next, warm, &mut defer, &mut accepted) {
                 // Rare (a full cell): replay the draws of the trials that ran.
+                self.flush(&mut defer);
                 done += u64::from(t);
                 self.rng = start;
                 for _ in 0..done {
@@ -786,6 +795,7 @@ impl<'a> Mc<'a> {
             }
             done += size(b) as u64;
         }
+        self.flush(&mut defer);
         self.count_trials(done, accepted)
     }
 
@@ -807,6 +817,7 @@ impl<'a> Mc<'a> {
         now: &Batch,
         next: &Batch,
         warm: bool,
+        defer: &mut Deferred,
         accepted: &mut u64,
     ) -> Result<(), u32> {
         for (k, &(t, draw)) in now.iter().enumerate() {
@@ -816,11 +827,21 @@ impl<'a> Mc<'a> {
                 }
                 // A few trials ahead, the slot an accepted move writes: found through the
                 // mover's cell and slot indices, requested a batch ago.
-                if let Some(&(_, soon)) = now.get(k + SLOT_AHEAD) {
-                    self.cells.prefetch_slot(soon.particle as usize);
+                defer.now = defer.now.wrapping_add(1);
+                // Halfway through its wait, a move's stores are requested (through its partners
+                // and cell index, requested when it was accepted).
+                if let Some(m) = defer.halfway() {
+                    self.lists.prefetch_stores(m as usize);
+                    self.cells.prefetch_slot_write(m as usize);
+                }
+                if let Some(m) = defer.due() {
+                    self.commit(m);
+                }
+                if defer.any() && defer.marked(&self.positions[draw.particle as usize]) {
+                    self.flush(defer);
                 }
             }
-            match self.trial(&draw) {
+            match self.trial(&draw, defer) {
                 Ok(a) => *accepted += u64::from(a),
                 Err(_) => return Err(t),
             }
@@ -855,14 +876,13 @@ impl<'a> Mc<'a> {
     #[inline(always)]
     fn request(&self, i: usize) {
         hint::prefetch(self.positions, i);
-        self.lists.prefetch(i);
-        self.cells.prefetch_index(i);
+        self.lists.prefetch_scan(i);
     }
 
     /// One Metropolis trial move (docs/model.md §1) with the given draws. Returns whether it was
     /// accepted.
     #[inline]
-    fn trial(&mut self, draw: &Draw) -> Result<bool, Error> {
+    fn trial(&mut self, draw: &Draw, defer: &mut Deferred) -> Result<bool, Error> {
         let i = draw.particle as usize;
         let p = self.positions[i];
         let step = draw.step;
@@ -897,6 +917,8 @@ impl<'a> Mc<'a> {
             listed = inside;
         }
         if !listed {
+            // The cell search reads the cells' slots: no move may wait.
+            self.flush(defer);
             // The particle that blocked i last time often blocks it again: try it first. `order`
             // is dilation scratch, so a hint may be any index; it only ever saves time.
             let hint = self.order[i] as usize;
@@ -912,10 +934,38 @@ impl<'a> Mc<'a> {
                 return Ok(false);
             }
         }
-        let Some(cell) = self.cells.room(i, &q) else {
+        let found = if defer.on() {
+            // The cell index is not in cache yet: the cells from the positions.
+            self.cells.room_from(&p, &q)
+        } else {
+            self.cells.room(i, &q).map(|c| (c, false))
+        };
+        let Some((cell, same)) = found else {
             return Err(Error::Capacity);
         };
         self.positions[i] = q;
+        if listed && same {
+            // Within the skin and the cell: the rest waits (see `defer`), its lines requested.
+            debug_assert_eq!(cell, self.cells.cell(i));
+            self.lists.prefetch_entries(i);
+            self.cells.prefetch_index(i);
+            let m = Move {
+                i: i as u32,
+                cell: cell as u32,
+                at: defer.now,
+                p,
+                q,
+            };
+            #[cfg(test)]
+            {
+                self.waited += 1;
+            }
+            if let Some(old) = defer.push(m) {
+                self.commit(old);
+            }
+            return Ok(true);
+        }
+        self.flush(defer);
         self.cells.relocate_into(i, q, cell);
         if self.lists.valid() {
             let w = self.derived.world;
@@ -923,6 +973,25 @@ impl<'a> Mc<'a> {
                 .moved(&w, &self.cells, self.positions, i, &p, q, listed);
         }
         Ok(true)
+    }
+
+    /// The bookkeeping of an accepted move that waited (see `defer`): its cell slot and its copies
+    /// in its partners' lists.
+    #[inline]
+    fn commit(&mut self, m: Move) {
+        let i = m.i as usize;
+        self.cells.relocate_into(i, m.q, m.cell as usize);
+        let w = self.derived.world;
+        self.lists
+            .moved(&w, &self.cells, self.positions, i, &m.p, m.q, true);
+    }
+
+    /// Runs every waiting move, oldest first.
+    #[inline]
+    fn flush(&mut self, defer: &mut Deferred) {
+        while let Some(m) = defer.pop() {
+            self.commit(m);
+        }
     }
 
     fn bed(&mut self) -> Result<Bed, Error> {

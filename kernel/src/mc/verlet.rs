@@ -32,7 +32,7 @@ use crate::World;
 pub(crate) const SKIN: f64 = 0.1;
 
 /// List radius: `1 + 2 SKIN` and a margin far above rounding errors.
-const REACH: f64 = 1.0 + 2.0 * SKIN + 1e-9;
+pub(crate) const REACH: f64 = 1.0 + 2.0 * SKIN + 1e-9;
 
 /// Reach of the cell search for a list: a particle's reference is within SKIN of its position.
 const SEARCH: f64 = REACH + SKIN + 1e-6;
@@ -442,13 +442,35 @@ impl<'a> VerletLists<'a> {
         }
     }
 
-    /// Requests `i`'s reference, length and hot block (copies, partners, back entries: what a
-    /// scan and an accepted move within the skin read) into cache.
+    /// Requests what a scan of `i` reads: its reference, length and hot copies.
     #[inline(always)]
-    pub(crate) fn prefetch(&self, i: usize) {
+    pub(crate) fn prefetch_scan(&self, i: usize) {
         hint::prefetch(self.refs, i);
-        for line in 0..HOT / LINE_WORDS {
+        for line in 0..3 * MIN_SLOTS / LINE_WORDS {
             hint::prefetch(self.w, i * HOT + LINE_WORDS * line);
+        }
+    }
+
+    /// Requests the rest of `i`'s hot block: its partners and back entries (read by an accepted
+    /// move within the skin).
+    #[inline(always)]
+    pub(crate) fn prefetch_entries(&self, i: usize) {
+        for line in 3 * MIN_SLOTS / LINE_WORDS..HOT / LINE_WORDS {
+            hint::prefetch(self.w, i * HOT + LINE_WORDS * line);
+        }
+    }
+
+    /// Requests for writing the lines of `i`'s copies in its partners' lists (hot slots only), which
+    /// [`VerletLists::moved`] within the skin writes. Reads `i`'s partners and back entries.
+    #[inline]
+    pub(crate) fn prefetch_stores(&self, i: usize) {
+        let (hot, base) = (self.len(i).min(MIN_SLOTS), self.id(i, 0));
+        for k in 0..hot {
+            let (j, e) = (self.w[base + k] as usize, self.w[base + MIN_SLOTS + k]);
+            let a = self.rel(j, Back::slot(e));
+            // x and z copies: 9 words, which may straddle two lines.
+            hint::prefetch_write(self.w, a);
+            hint::prefetch_write(self.w, a + 8);
         }
     }
 
@@ -581,7 +603,7 @@ impl VerletLists<'_> {
     /// Panics unless the lists are exactly what they claim for `positions`: symmetric, every
     /// pair within REACH of the references listed, each entry's slot in its partner's list and
     /// image right, each copy the partner's position in fixed point as that image, pads in place.
-    fn check(&self, world: &World, positions: &[[f64; 3]]) {
+    pub(crate) fn check(&self, world: &World, positions: &[[f64; 3]]) {
         assert!(self.valid);
         let n = positions.len();
         for i in 0..n {
