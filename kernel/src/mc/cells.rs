@@ -47,7 +47,10 @@ impl<'a> SlotCells<'a> {
     #[inline(always)]
     pub(crate) fn prefetch_slot_write(&self, i: usize) {
         if let Some(&[c, s]) = self.at.get(i) {
-            crate::hint::prefetch_write(self.pos, c as usize * self.capacity + s as usize);
+            // 24 bytes, which may straddle two lines: the first and last words.
+            let k = 3 * (c as usize * self.capacity + s as usize);
+            crate::hint::prefetch_write(self.pos.as_flattened(), k);
+            crate::hint::prefetch_write(self.pos.as_flattened(), k + 2);
         }
     }
 

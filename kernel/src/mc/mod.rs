@@ -875,7 +875,10 @@ impl<'a> Mc<'a> {
     /// indices.
     #[inline(always)]
     fn request(&self, i: usize) {
-        hint::prefetch(self.positions, i);
+        // A 24-byte record may straddle two lines: its first and last words.
+        let flat = self.positions.as_flattened();
+        hint::prefetch(flat, 3 * i);
+        hint::prefetch(flat, 3 * i + 2);
         self.lists.prefetch_scan(i);
     }
 
