@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use tapsim_kernel::mc::{Mc, McConfig, Tap};
-use tapsim_kernel::measure;
+use tapsim_kernel::{measure, Storage};
 
 /// Trial moves per timed iteration of the trial-move benches.
 const TRIALS: u64 = 100_000;
@@ -92,6 +92,41 @@ fn tile(side: f64, bed: &[[f64; 3]], kx: u32, kz: u32) -> Vec<[f64; 3]> {
     out
 }
 
+/// Whether the host asks for transparent huge pages (`TAPSIM_BENCH_HUGE=1`): the MC storage of
+/// the trial benches and the memory probe's buffer are then `madvise(MADV_HUGEPAGE)` before
+/// their first write, as a host that lends the kernel its memory can do (Linux with
+/// `/sys/kernel/mm/transparent_hugepage/enabled` at `madvise` or `always`). Off by default.
+fn huge_pages() -> bool {
+    std::env::var_os("TAPSIM_BENCH_HUGE").is_some_and(|v| v == "1")
+}
+
+/// `n` zeros, on transparent huge pages if [`huge_pages`] (the 2 MiB pages inside the buffer).
+fn zeroed<T: Copy + Default>(n: usize) -> Vec<T> {
+    let mut v = Vec::<T>::with_capacity(n);
+    if huge_pages() {
+        const HUGE: usize = 2 << 20;
+        let start = v.as_mut_ptr() as usize;
+        let (lo, hi) = (start.next_multiple_of(HUGE), start + n * size_of::<T>());
+        if hi > lo + HUGE {
+            let len = (hi - lo) / HUGE * HUGE;
+            // SAFETY: [lo, lo + len) lies inside the allocation just made, which nothing has
+            // read or written yet; MADV_HUGEPAGE only changes how its pages are backed.
+            let r = unsafe { libc::madvise(lo as *mut libc::c_void, len, libc::MADV_HUGEPAGE) };
+            assert_eq!(r, 0, "madvise(MADV_HUGEPAGE)");
+        }
+    }
+    v.resize(n, T::default());
+    v
+}
+
+/// `tapsim_suite::new_mc` with storage from [`zeroed`].
+fn new_mc(config: &McConfig) -> Mc<'static> {
+    let size = Mc::storage_size(config).expect("config");
+    let floats = Box::leak(zeroed::<f64>(size.floats).into_boxed_slice());
+    let words = Box::leak(zeroed::<u32>(size.words).into_boxed_slice());
+    Mc::new(config, Storage { floats, words }).expect("runner config")
+}
+
 /// A simulation over `bed` that runs trial moves at a fixed `delta` and `beta` for ever: a settle
 /// (begun by a negligible lift) with adaptation off that can neither converge nor reach its cap.
 fn runner(bed: &[[f64; 3]], box_x: f64, box_z: f64, beta: f64, delta: f64) -> Mc<'static> {
@@ -107,7 +142,7 @@ fn runner(bed: &[[f64; 3]], box_x: f64, box_z: f64, beta: f64, delta: f64) -> Mc
         max_trials: u64::MAX,
         ..McConfig::default()
     };
-    let mut mc = tapsim_suite::new_mc(&cfg).expect("runner config");
+    let mut mc = new_mc(&cfg);
     mc.set_positions(bed).expect("valid bed");
     mc.begin_tap(Tap::Lift { gamma: 1e-12 }).expect("settle");
     // The first trials build the neighbour lists (O(N)): do that outside the timed part.
@@ -330,7 +365,7 @@ const PROBE_READS: u64 = 100_000;
 /// the other, the memory latency; `chase_16`: 16 independent chains, what reading a batch of
 /// trials ahead can hope for. A trial on a big bed needs at least a few lines that no cache holds.
 fn memory(c: &mut Criterion) {
-    let mut next = vec![0u32; PROBE_LINES * 16];
+    let mut next = zeroed::<u32>(PROBE_LINES * 16);
     let mut order: Vec<u32> = (0..PROBE_LINES as u32).collect();
     let mut s = 0x9e37_79b9_7f4a_7c15_u64;
     for i in (1..PROBE_LINES).rev() {
