@@ -136,9 +136,17 @@ impl Deferred {
     fn mark(&mut self, q: &[f64; 3], by: u8) {
         let [cx, cz] = self.column(q);
         let [nx, nz] = self.cols;
-        for x in [cx + nx - 1, cx, cx + 1] {
-            for z in [cz + nz - 1, cz, cz + 1] {
-                let k = self.key(x % nx, z % nz);
+        // The neighbours, periodic (no division).
+        let around = |c: u32, n: u32| {
+            [
+                if c == 0 { n - 1 } else { c - 1 },
+                c,
+                if c + 1 == n { 0 } else { c + 1 },
+            ]
+        };
+        for x in around(cx, nx) {
+            for z in around(cz, nz) {
+                let k = self.key(x, z);
                 self.marks[k] = self.marks[k].wrapping_add(by);
             }
         }

@@ -98,10 +98,24 @@ fn shift(x: f64, r: f64, l: f64) -> i32 {
 /// closure called twice, a build with LTO and one codegen unit kept it out of line and scalar.
 #[inline(always)]
 fn group(g: &[u32], q: &[u32; 3], hit: &mut [u32; 4], near: &mut [u32; 4]) {
+    group_of(&g[0..4], &g[4..8], &g[8..12], q, hit, near);
+}
+
+/// [`group`] of a group whose x, y and z copies are apart.
+#[inline(always)]
+fn group_of(
+    x: &[u32],
+    y: &[u32],
+    z: &[u32],
+    q: &[u32; 3],
+    hit: &mut [u32; 4],
+    near: &mut [u32; 4],
+) {
+    let (x, y, z) = (&x[..4], &y[..4], &z[..4]);
     for l in 0..4 {
-        let dx = g[l].wrapping_sub(q[0]) as i32 as f32;
-        let dy = g[4 + l].wrapping_sub(q[1]) as i32 as f32;
-        let dz = g[8 + l].wrapping_sub(q[2]) as i32 as f32;
+        let dx = x[l].wrapping_sub(q[0]) as i32 as f32;
+        let dy = y[l].wrapping_sub(q[1]) as i32 as f32;
+        let dz = z[l].wrapping_sub(q[2]) as i32 as f32;
         let r2 = dx * dx + dy * dy + dz * dz;
         hit[l] |= u32::from(r2 < SURE_HIT);
         near[l] |= u32::from(r2 < SURE_MISS);
@@ -180,6 +194,28 @@ const LINE_WORDS: usize = LINE_BYTES / 4;
 // unit tests' shorter blocks).
 const _: () = assert!(cfg!(test) || (4 * HOT).is_multiple_of(LINE_BYTES));
 
+/// Whether the hot copies are laid out by lines (see [`VerletLists::rel`]): with 16 hot slots.
+const SPREAD: bool = MIN_SLOTS == 16;
+
+/// Per hot slot, the offset of its x copy in the block and the stride to y and z (see
+/// [`VerletLists::rel`]).
+const HOT_COPY: [(u8, u8); MIN_SLOTS] = {
+    let mut t = [(0, 0); MIN_SLOTS];
+    let mut k = 0;
+    while k < MIN_SLOTS {
+        let (g, r) = (k / 4, k % 4);
+        t[k] = if SPREAD && g == 3 {
+            ((12 + r) as u8, LINE_WORDS as u8)
+        } else if SPREAD {
+            ((LINE_WORDS * g + r) as u8, 4)
+        } else {
+            ((12 * g + r) as u8, 4)
+        };
+        k += 1;
+    }
+    t
+};
+
 /// Words of a particle's cold block: the same for its other slots (rarely used).
 const COLD: usize = 5 * (LIST - MIN_SLOTS);
 
@@ -256,12 +292,21 @@ impl<'a> VerletLists<'a> {
         }
     }
 
-    /// Index of the x copy of slot `k` of particle `i` (y and z follow at +4 and +8): slots come
-    /// in groups of four, each group's x, y and z words side by side.
+    /// Indices of the x, y and z copies of slot `k` of particle `i`: slots come in groups of
+    /// four, each group's x, y and z words side by side (12 words). In a hot block of 16 slots
+    /// ([`SPREAD`]) the first three groups each start a line and the fourth group's x, y and z
+    /// fill the last 4 words of those three lines: so each of the first 12 slots has its copies in
+    /// one line (an accepted move's store into a partner's list writes one line, not two half the
+    /// time), and a scan still reads 3 lines.
     #[inline(always)]
-    fn rel(&self, i: usize, k: usize) -> usize {
-        let (block, _, k) = self.place(i, k);
-        block + 3 * k - 2 * (k % 4)
+    fn rel(&self, i: usize, k: usize) -> [usize; 3] {
+        let (block, _, j) = self.place(i, k);
+        let (a, s) = if k < MIN_SLOTS {
+            (block + HOT_COPY[j].0 as usize, HOT_COPY[j].1 as usize)
+        } else {
+            (block + 12 * (j / 4) + j % 4, 4)
+        };
+        [a, a + s, a + 2 * s]
     }
 
     /// Index of the partner in slot `k` of `i`'s list.
@@ -375,9 +420,9 @@ impl<'a> VerletLists<'a> {
         let r = &self.refs[i];
         let (sx, sz) = (shift(p[0], r[0], world.lx), shift(p[2], r[2], world.lz));
         let (a, c) = (self.rel(i, k), self.units(p, sx, sz));
-        self.w[a] = c[0];
-        self.w[a + 4] = c[1];
-        self.w[a + 8] = c[2];
+        for axis in 0..3 {
+            self.w[a[axis]] = c[axis];
+        }
         Back::image(sx, sz)
     }
 
@@ -395,9 +440,9 @@ impl<'a> VerletLists<'a> {
     #[inline]
     fn pad(&mut self, i: usize, k: usize) {
         let a = self.rel(i, k);
-        self.w[a] = 0;
-        self.w[a + 4] = fixed(self.refs[i][1]).wrapping_add(1 << 31);
-        self.w[a + 8] = 0;
+        self.w[a[0]] = 0;
+        self.w[a[1]] = fixed(self.refs[i][1]).wrapping_add(1 << 31);
+        self.w[a[2]] = 0;
     }
 
     /// `q` (a trial position of `i`) in units as the image nearest `i`'s reference, and whether
@@ -427,8 +472,17 @@ impl<'a> VerletLists<'a> {
         let head = &self.w[i * HOT..i * HOT + 3 * MIN_SLOTS];
         let cold = self.n * HOT + i * COLD;
         let tail = &self.w[cold..cold + (groups - MIN_SLOTS / 4) * 12];
-        for g in head.chunks_exact(12) {
-            group(g, q, &mut hit, &mut near);
+        if SPREAD {
+            for line in head.chunks_exact(LINE_WORDS) {
+                group(&line[..12], q, &mut hit, &mut near);
+            }
+            let w = LINE_WORDS;
+            let (x, y, z) = (&head[12..w], &head[w + 12..2 * w], &head[2 * w + 12..3 * w]);
+            group_of(x, y, z, q, &mut hit, &mut near);
+        } else {
+            for g in head.chunks_exact(12) {
+                group(g, q, &mut hit, &mut near);
+            }
         }
         for g in tail.chunks_exact(12) {
             group(g, q, &mut hit, &mut near);
@@ -467,10 +521,10 @@ impl<'a> VerletLists<'a> {
         let (hot, base) = (self.len(i).min(MIN_SLOTS), self.id(i, 0));
         for k in 0..hot {
             let (j, e) = (self.w[base + k] as usize, self.w[base + MIN_SLOTS + k]);
-            let a = self.rel(j, Back::slot(e));
-            // x and z copies: 9 words, which may straddle two lines.
-            hint::prefetch_write(self.w, a);
-            hint::prefetch_write(self.w, a + 8);
+            // One line for most slots, three for the last four hot ones.
+            for a in self.rel(j, Back::slot(e)) {
+                hint::prefetch_write(self.w, a);
+            }
         }
     }
 
@@ -534,10 +588,9 @@ impl<'a> VerletLists<'a> {
     #[inline(always)]
     fn store(&mut self, j: usize, e: u32, xs: &[u32; 4], y: u32, zs: &[u32; 4]) {
         let a = self.rel(j, Back::slot(e));
-        let c = &mut self.w[a..a + 9];
-        c[0] = xs[Back::x(e)];
-        c[4] = y;
-        c[8] = zs[Back::z(e)];
+        self.w[a[0]] = xs[Back::x(e)];
+        self.w[a[1]] = y;
+        self.w[a[2]] = zs[Back::z(e)];
     }
 
     fn relist(
@@ -562,7 +615,7 @@ impl<'a> VerletLists<'a> {
                 self.w[theirs] = Back::with_slot(self.w[theirs], b);
                 let (from, to) = (self.rel(j, last), self.rel(j, b));
                 for axis in 0..3 {
-                    self.w[to + 4 * axis] = self.w[from + 4 * axis];
+                    self.w[to[axis]] = self.w[from[axis]];
                 }
             }
             self.pad(j, last);
@@ -637,12 +690,12 @@ impl VerletLists<'_> {
                     fixed(p[1]),
                     fixed(p[2]).wrapping_add((sz as u32).wrapping_mul(self.sides[1])),
                 ];
-                let got = [self.w[a], self.w[a + 4], self.w[a + 8]];
+                let got = a.map(|a| self.w[a]);
                 assert_eq!(got, want, "copy of {j} in {i}'s list");
             }
             for k in len..len.next_multiple_of(4).max(MIN_SLOTS) {
                 assert_eq!(
-                    self.w[self.rel(i, k) + 4],
+                    self.w[self.rel(i, k)[1]],
                     fixed(self.refs[i][1]).wrapping_add(1 << 31),
                     "pad"
                 );
