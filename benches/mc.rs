@@ -96,13 +96,16 @@ fn tile(side: f64, bed: &[[f64; 3]], kx: u32, kz: u32) -> Vec<[f64; 3]> {
 /// the trial benches and the memory probe's buffer are then `madvise(MADV_HUGEPAGE)` before
 /// their first write, as a host that lends the kernel its memory can do (Linux with
 /// `/sys/kernel/mm/transparent_hugepage/enabled` at `madvise` or `always`). Off by default.
+#[cfg_attr(not(target_os = "linux"), allow(dead_code))]
 fn huge_pages() -> bool {
     std::env::var_os("TAPSIM_BENCH_HUGE").is_some_and(|v| v == "1")
 }
 
-/// `n` zeros, on transparent huge pages if [`huge_pages`] (the 2 MiB pages inside the buffer).
+/// `n` zeros, on transparent huge pages if [`huge_pages`] (the 2 MiB pages inside the buffer;
+/// Linux only).
 fn zeroed<T: Copy + Default>(n: usize) -> Vec<T> {
     let mut v = Vec::<T>::with_capacity(n);
+    #[cfg(target_os = "linux")]
     if huge_pages() {
         const HUGE: usize = 2 << 20;
         let start = v.as_mut_ptr() as usize;
