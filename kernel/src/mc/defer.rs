@@ -211,8 +211,9 @@ mod tests {
 
     /// Pours `n` spheres in an `l × l` box and runs `slices` × 20 000 trials at β* = 10, δ = 0.035
     /// (acceptance ≈ 0.15, within the skin), with trials pipelined (so moves wait) or not; returns
-    /// the positions' bits, the trials accepted and how many moves waited.
-    fn run(n: u32, l: f64, warm: bool, slices: u32) -> (Vec<u64>, u64, u64) {
+    /// the positions' bits, the trials accepted, how many moves waited and the state hash (cells,
+    /// lists' bookkeeping, stream and counters too).
+    fn run(n: u32, l: f64, warm: bool, slices: u32) -> (Vec<u64>, u64, u64, u64) {
         let config = McConfig {
             particles: n,
             box_x: l,
@@ -246,20 +247,21 @@ mod tests {
             mc.lists.check(&w, mc.positions);
         }
         let bits = mc.positions.iter().flatten().map(|c| c.to_bits()).collect();
-        (bits, mc.accepted, mc.waited)
+        (bits, mc.accepted, mc.waited, mc.state_hash())
     }
 
     #[test]
     fn waiting_moves_change_no_bit() {
         // 4 columns a side (most trials run the waiting moves first) and 10.
         for (n, l, slices) in [(300, 6.0, 10), (1600, 14.0, 6)] {
-            let (bits, accepted, none) = run(n, l, false, slices);
-            let (waited_bits, waited_accepted, waited) = run(n, l, true, slices);
+            let (bits, accepted, none, hash) = run(n, l, false, slices);
+            let (waited_bits, waited_accepted, waited, waited_hash) = run(n, l, true, slices);
             std::eprintln!("n {n}: accepted {accepted}, waited {waited}");
             assert_eq!(none, 0);
             assert!(waited > accepted / 4, "{waited} of {accepted}");
             assert_eq!(waited_accepted, accepted);
             assert!(bits == waited_bits, "positions differ (n = {n})");
+            assert_eq!(hash, waited_hash, "state hashes differ (n = {n})");
         }
     }
 }
