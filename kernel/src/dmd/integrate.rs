@@ -29,6 +29,7 @@
 //! i's own pair contacts, so its floor contact is still the last term of its sums.
 
 use super::contact::{History, Lanes, Springs, BATCH};
+use super::tasks::{bound, chunks, phase, Executor, Serial, PARTS};
 use crate::grid::NeighbourGrid;
 use crate::{Error, World};
 
@@ -45,9 +46,15 @@ pub(crate) struct Bodies<'a> {
     /// Scratch: the velocities the force pass reads, v then ω (half-step ones in a step):
     /// interleaved, so a partner's are one cache line, not two.
     pub half: &'a mut [[f64; 6]],
-    /// Scratch: the force pass's sums, force then torque (interleaved likewise), copied to
-    /// `force` and `torque` after it.
+    /// Scratch: each particle's floor contact load, force then torque (interleaved likewise),
+    /// written by the contact pass for the particles on the floor, added last by the gather.
     pub sums: &'a mut [[f64; 6]],
+    /// Scratch: v, ω, F and torque at t_{n+1} being written by the gather, swapped in once every
+    /// part of the step has run.
+    pub next_vel: &'a mut [[f64; 3]],
+    pub next_omega: &'a mut [[f64; 3]],
+    pub next_force: &'a mut [[f64; 3]],
+    pub next_torque: &'a mut [[f64; 3]],
 }
 
 /// Contact history, packed: particle i's contacts are the slots `start[i] .. start[i] + count[i]`
@@ -66,10 +73,22 @@ pub(crate) struct Contacts<'a> {
     /// 1 while particle i touches the floor (its floor history is valid).
     pub floor_on: &'a mut [u32],
     pub floor: &'a mut [[f64; 7]],
-    /// Scratch: the starts, partners and histories being written by the force pass.
+    /// Scratch: the counts, starts, partners, histories and floor contacts being written by the
+    /// contact pass. Part p of the step writes the slots `bound(n, p) · capacity ..
+    /// bound(n, p + 1) · capacity` (its particles' slots follow each other inside them).
+    pub next_count: &'a mut [u32],
     pub next_start: &'a mut [u32],
     pub next_partner: &'a mut [u32],
     pub next_history: &'a mut [[f64; 7]],
+    pub next_floor_on: &'a mut [u32],
+    pub next_floor: &'a mut [[f64; 7]],
+    /// Scratch: what each new pair contact does to its lower particle i, the force then the
+    /// torque (by new slot; the partner gets −force and +torque), and one last entry holding `[+0, +0, +0, −0, −0, −0]`: subtracting +0 and adding −0 change no bits, so a
+    /// list entry that does not touch is gathered as that entry, with no branch.
+    pub load: &'a mut [[f64; 6]],
+    /// Scratch: for each neighbour-list entry (particle i's `e`-th at `i · list capacity + e`),
+    /// the new slot of its contact, or the index of the `load` entry for no contact.
+    pub entry_slot: &'a mut [u32],
 }
 
 impl Contacts<'_> {
@@ -238,6 +257,10 @@ pub(crate) struct Neighbours<'a> {
     pub list: &'a mut [u32],
     /// Positions at the last build.
     pub reference: &'a mut [[f64; 3]],
+    /// The lists turned around: particle j's entries (`i · capacity + e` for j the `e`-th
+    /// partner of i < j) are `rev[rev_start[j] .. rev_start[j + 1]]`, by ascending i.
+    pub rev_start: &'a mut [u32],
+    pub rev: &'a mut [u32],
     /// Longest list at the last build.
     pub longest: usize,
     /// Whether the lists match the current bed (false after an import or a refused build).
@@ -247,15 +270,18 @@ pub(crate) struct Neighbours<'a> {
 impl Neighbours<'_> {
     /// Whether some point of `pos` has moved skin/2 or more since the lists were built (a pair
     /// may then have closed in by a full skin). A small margin keeps rounding on the safe side.
-    fn stale(&self, w: &World, pos: &[[f64; 3]]) -> bool {
-        if !self.valid || self.skin <= 0.0 {
-            return true;
-        }
+    /// `reference` is the slice of the references for `pos`.
+    fn moved(&self, w: &World, pos: &[[f64; 3]], reference: &[[f64; 3]]) -> bool {
         let limit = 0.25 * self.skin * self.skin * (1.0 - 1e-6);
-        pos.iter().zip(self.reference.iter()).any(|(p, q)| {
+        pos.iter().zip(reference.iter()).any(|(p, q)| {
             let s = separation(w, q, p);
             s[0] * s[0] + s[1] * s[1] + s[2] * s[2] >= limit
         })
+    }
+
+    /// Whether the lists must be rebuilt whatever has moved.
+    fn expired(&self) -> bool {
+        !self.valid || self.skin <= 0.0
     }
 
     /// Rebuilds the lists from `pos` (the grid built from them, cells ≥ d + skin).
@@ -297,9 +323,36 @@ impl Neighbours<'_> {
             longest = longest.max(k as usize);
         }
         self.longest = longest;
+        // The lists turned around, counted into rev_start[j + 1], then filled by ascending i
+        // with rev_start[j] as the cursor, then shifted back.
+        let (rev_start, rev) = (&mut *self.rev_start, &mut *self.rev);
+        rev_start.fill(0);
+        for (i, &k) in count.iter().enumerate() {
+            for &j in &list[i * cap..i * cap + k as usize] {
+                rev_start[j as usize + 1] += 1;
+            }
+        }
+        for j in 1..rev_start.len() {
+            rev_start[j] += rev_start[j - 1];
+        }
+        for (i, &k) in count.iter().enumerate() {
+            for (e, &j) in list[i * cap..i * cap + k as usize].iter().enumerate() {
+                let at = &mut rev_start[j as usize];
+                rev[*at as usize] = (i * cap + e) as u32;
+                *at += 1;
+            }
+        }
+        rev_start.copy_within(..rev_start.len() - 1, 1);
+        rev_start[0] = 0;
         self.reference.copy_from_slice(pos);
         self.valid = true;
         Ok(())
+    }
+
+    /// Particle j's entries in the other particles' lists, by ascending owner.
+    #[inline]
+    fn incoming(&self, j: usize) -> &[u32] {
+        &self.rev[self.rev_start[j] as usize..self.rev_start[j + 1] as usize]
     }
 
     /// Partners of higher index than `i` within d + skin at the last build, ascending.
@@ -308,9 +361,10 @@ impl Neighbours<'_> {
         &self.list[i * self.capacity..i * self.capacity + self.count[i] as usize]
     }
 
-    /// Brings the lists up to date with `pos` (rebuilt when stale, or always with a zero skin),
-    /// then checks that no particle has more contacts at `pos` than `slots`. Writes only
-    /// scratch (the lists and the grid).
+    /// Brings the lists up to date with `pos` (rebuilt when `moved` says some point has moved
+    /// skin/2 since the last build, when they are invalid, or always with a zero skin), then
+    /// checks that no particle has more contacts at `pos` than `slots`. Writes only scratch (the
+    /// lists and the grid).
     ///
     /// # Errors
     /// [`Error::Capacity`] if a list or a particle's contacts would overflow.
@@ -320,8 +374,9 @@ impl Neighbours<'_> {
         pos: &[[f64; 3]],
         grid: &mut NeighbourGrid<'_>,
         slots: usize,
+        moved: bool,
     ) -> Result<(), Error> {
-        if self.stale(w, pos) {
+        if moved || self.expired() {
             grid.build(pos)?;
             self.build(w, pos, grid)?;
         }
@@ -361,15 +416,19 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 /// The history a contact starts from, in storage form.
 const FRESH: [f64; 7] = History::FRESH.store();
 
-/// Contacts gathered by the force pass, evaluated together when the next particle's might not
-/// fit (or at the end): the law's lanes and, per lane, particle i and partner j (the floor
-/// contacts, gathered after all pairs, use only i).
-struct Batch {
+/// The load gathered for a list entry that does not touch: subtracting +0 from the force and
+/// adding −0 to the torque leave every sum's bits as they are.
+const UNTOUCHED: [f64; 6] = [0.0, 0.0, 0.0, -0.0, -0.0, -0.0];
+
+/// Contacts gathered by the contact pass, evaluated together when the next particle's might not
+/// fit (or at the end of a part): the law's lanes and, per lane, particle i and partner j (the
+/// floor contacts, gathered after the part's pairs, use only i).
+pub(crate) struct Batch {
     lanes: Lanes,
     i: [u32; BATCH],
     j: [u32; BATCH],
-    /// The new slot of the first pair lane; the next pair lanes take the slots after it (the
-    /// pairs are gathered in slot order).
+    /// The slot of the first pair lane in the part's chunk; the next pair lanes take the slots
+    /// after it (the pairs are gathered in slot order).
     slot: usize,
     /// A pair's separation r_j − r_i (minimum image) and its square.
     s: [[f64; BATCH]; 3],
@@ -379,7 +438,7 @@ struct Batch {
     len: usize,
 }
 
-/// What the force pass reads besides a batch: the half-step velocities, the old histories and
+/// What the contact pass reads besides a batch: the half-step velocities, the old histories and
 /// the constants of the pair contacts.
 struct Scene<'a> {
     diameter: f64,
@@ -390,18 +449,39 @@ struct Scene<'a> {
     slip_dt: f64,
 }
 
+/// A part's outputs in the contact pass: its particles' new counts, starts and floor contacts,
+/// and its chunk of the slots (partners, histories, loads) and of the list entries' slots.
+struct PairPart<'a> {
+    first: usize,
+    count: &'a mut [u32],
+    start: &'a mut [u32],
+    partner: &'a mut [u32],
+    history: &'a mut [[f64; 7]],
+    load: &'a mut [[f64; 6]],
+    entry_slot: &'a mut [u32],
+    floor_on: &'a mut [u32],
+    floor: &'a mut [[f64; 7]],
+    floor_load: &'a mut [[f64; 6]],
+}
+
 impl Batch {
-    /// Evaluates the gathered pair contacts and scatters them in gathering order: i's sums gain
-    /// f and the torque, the partner's lose f and gain the torque, the history and partner go
-    /// to the contact's new slot.
+    pub(crate) fn new() -> Self {
+        Batch {
+            lanes: Lanes::ZERO,
+            i: [0; BATCH],
+            j: [0; BATCH],
+            slot: 0,
+            s: [[0.0; BATCH]; 3],
+            r2: [0.0; BATCH],
+            src: [0; BATCH],
+            len: 0,
+        }
+    }
+
+    /// Evaluates the gathered pair contacts and stores them in gathering order: the load on i
+    /// (force and torque), the history and the partner, at the contact's new slot.
     #[inline(never)]
-    fn flush(
-        &mut self,
-        scene: &Scene<'_>,
-        sums: &mut [[f64; 6]],
-        next_partner: &mut [u32],
-        next_history: &mut [[f64; 7]],
-    ) {
+    fn flush(&mut self, scene: &Scene<'_>, out: &mut PairPart<'_>) {
         let len = self.len.min(BATCH);
         let r = scene.r;
         // Cut to indices below `u32::MAX`, so that a new contact's `src` is past its end.
@@ -436,29 +516,21 @@ impl Batch {
                 (dv[1] - vn * n[1] - r * spin[1]) * scene.slip_dt,
                 (dv[2] - vn * n[2] - r * spin[2]) * scene.slip_dt,
             ];
-            // η and μ were set for every lane before the pairs.
+            // η and μ were set for every lane before the part's pairs.
             self.lanes.set_kinematics(l, alpha, vn, &n, &ds, h);
         }
         let b = &mut self.lanes;
         b.evaluate(&scene.springs, len);
         // The new slots, in gathering order (zipped: no bounds check per lane; they are long
-        // enough, at most i·capacity being taken before particle i).
-        debug_assert!(self.slot + len <= next_history.len().min(next_partner.len()));
-        let slots = next_history[self.slot..]
+        // enough, at most (i − first)·capacity being taken before particle i).
+        debug_assert!(self.slot + len <= out.history.len().min(out.partner.len()));
+        let slots = out.history[self.slot..]
             .iter_mut()
-            .zip(next_partner[self.slot..].iter_mut());
-        for (l, (history, partner)) in (0..len).zip(slots) {
-            let (f, tq) = load(b, l, r);
-            let si = &mut sums[self.i[l] as usize];
-            for a in 0..3 {
-                si[a] += f[a];
-                si[3 + a] += tq[a];
-            }
-            let sj = &mut sums[self.j[l] as usize];
-            for a in 0..3 {
-                sj[a] -= f[a];
-                sj[3 + a] += tq[a];
-            }
+            .zip(out.partner[self.slot..].iter_mut())
+            .zip(out.load[self.slot..].iter_mut());
+        for (l, ((history, partner), load)) in (0..len).zip(slots) {
+            let (f, tq) = self::load(b, l, r);
+            *load = [f[0], f[1], f[2], tq[0], tq[1], tq[2]];
             *history = b.history(l);
             *partner = self.j[l];
         }
@@ -466,22 +538,18 @@ impl Batch {
         self.len = 0;
     }
 
-    /// Evaluates the gathered floor contacts (set when gathered) and scatters them in gathering
-    /// order: i's sums gain f and the torque, the history goes to i's floor history.
+    /// Evaluates the gathered floor contacts (set when gathered) and stores them in gathering
+    /// order: the load on i and its floor history.
     #[inline(never)]
-    fn flush_floor(&mut self, scene: &Scene<'_>, sums: &mut [[f64; 6]], floor: &mut [[f64; 7]]) {
+    fn flush_floor(&mut self, scene: &Scene<'_>, out: &mut PairPart<'_>) {
         let len = self.len.min(BATCH);
         let b = &mut self.lanes;
         b.evaluate(&scene.springs, len);
         for l in 0..len {
             let (f, tq) = load(b, l, scene.r);
-            let i = self.i[l] as usize;
-            let si = &mut sums[i];
-            for a in 0..3 {
-                si[a] += f[a];
-                si[3 + a] += tq[a];
-            }
-            floor[i] = b.history(l);
+            let i = self.i[l] as usize - out.first;
+            out.floor_load[i] = [f[0], f[1], f[2], tq[0], tq[1], tq[2]];
+            out.floor[i] = b.history(l);
         }
         self.len = 0;
     }
@@ -502,81 +570,82 @@ fn load(b: &Lanes, l: usize, r: f64) -> ([f64; 3], [f64; 3]) {
     (f, cross(&rn, &t))
 }
 
-/// Forces and torques at `pos` from the contacts among the listed pairs (lists covering `pos`,
-/// slots checked by [`Neighbours::cover`]), with the slip `v_rel · slip_dt` from the velocities
-/// in `half`, summed into `sums` (which the caller has zeroed); writes the new contact slots and
-/// swaps them in. Cannot fail.
-///
-/// The pair contacts are found in the fixed order (particle i, its partners ascending) and
-/// gathered without a branch (every list entry is written to the next lane, which only a
-/// touching one keeps), evaluated together ([`Lanes::evaluate`]), then added to the sums in that
-/// same order; the floor contacts follow in a pass of their own (particle by particle, each the
-/// last term of its particle's sums). So each sum receives the same terms in the same order as
-/// one contact after the other (i's pairs, then i's floor contact) would give it.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn forces(
-    law: &Law,
-    pos: &[[f64; 3]],
-    half: &[[f64; 6]],
-    sums: &mut [[f64; 6]],
-    c: &mut Contacts<'_>,
-    nb: &Neighbours<'_>,
-    floor: Floor,
+/// What every part of the contact pass reads.
+struct PairShared<'a> {
+    law: &'a Law,
+    pos: &'a [[f64; 3]],
+    half: &'a [[f64; 6]],
+    /// The old contacts.
+    count: &'a [u32],
+    start: &'a [u32],
+    partner: &'a [u32],
+    history: &'a [[f64; 7]],
+    floor_on: &'a [u32],
+    floor: &'a [[f64; 7]],
+    capacity: usize,
+    nb: &'a Neighbours<'a>,
+    /// Index of the [`UNTOUCHED`] load.
+    untouched: u32,
+    at: Floor,
     slip_dt: f64,
-) {
+}
+
+/// The contact pass of one part (particles `out.first ..`): its pair contacts, found in the
+/// fixed order (particle i, its partners ascending) and gathered without a branch (every list
+/// entry is written to the next lane, which only a touching one keeps), evaluated together
+/// ([`Lanes::evaluate`]) and stored by new slot; then its floor contacts. Writes only `out`.
+fn pair_part(sh: &PairShared<'_>, out: &mut PairPart<'_>, batch: &mut Batch) {
+    let law = sh.law;
     let w = &law.world;
     let r = w.radius();
     let cut = touch2(w);
     let d2 = w.diameter * w.diameter;
     let (sure, band) = (d2 * (1.0 - 1e-9), d2 * 2e-9);
+    let nb = sh.nb;
+    let ncap = nb.capacity;
     // The most pair contacts a particle can have (checked by `cover`).
-    let per_particle = c.capacity.min(BATCH);
+    let per_particle = sh.capacity.min(BATCH);
     // The last slot (the slot arrays are never empty).
-    let last = c.partner.len() - 1;
-    let partners = &*c.partner;
-    let springs = Springs {
-        k1: law.k1,
-        k2: law.k2,
-        plastic: law.plastic,
-        kt0: law.kt0,
-    };
+    let last = sh.partner.len() - 1;
+    let partners = sh.partner;
     let scene = Scene {
         diameter: w.diameter,
-        half,
-        history: c.history,
-        springs,
+        half: sh.half,
+        history: sh.history,
+        springs: Springs {
+            k1: law.k1,
+            k2: law.k2,
+            plastic: law.plastic,
+            kt0: law.kt0,
+        },
         r,
-        slip_dt,
+        slip_dt: sh.slip_dt,
     };
-    let mut batch = Batch {
-        lanes: Lanes::ZERO,
-        i: [0; BATCH],
-        j: [0; BATCH],
-        slot: 0,
-        s: [[0.0; BATCH]; 3],
-        r2: [0.0; BATCH],
-        src: [0; BATCH],
-        len: 0,
-    };
+    let first = out.first;
+    let end = first + out.count.len();
     // Every lane holds the pairs' η and μ (the pair flush does not write them; only the floor
-    // pass, after all pairs, writes others).
+    // contacts, after the part's pairs, write others).
     batch.lanes.eta = [law.eta_pair; BATCH];
     batch.lanes.mu = [law.mu; BATCH];
-    let mut at = 0usize;
-    for i in 0..pos.len() {
+    batch.len = 0;
+    batch.slot = 0;
+    // The part's slots start at first·capacity.
+    let mut at = first * sh.capacity;
+    for i in first..end {
         if batch.len + per_particle > BATCH {
-            batch.flush(&scene, sums, c.next_partner, c.next_history);
+            batch.flush(&scene, out);
         }
-        let pi = pos[i];
+        let pi = sh.pos[i];
         // i's slots, sliced once (one bounds check per particle, not per contact).
-        let old = c.count[i] as usize;
-        let base = c.start[i] as usize;
+        let old = sh.count[i] as usize;
+        let base = sh.start[i] as usize;
         // The new slots follow the previous particle's: at ≤ i·capacity, so they fit.
-        c.next_start[i] = at as u32;
+        out.start[i - first] = at as u32;
         let (mut from, mut k) = (0usize, 0usize);
         let mut len = batch.len;
-        for &j in nb.of(i) {
-            let s = separation(w, &pi, &pos[j as usize]);
+        let entries = &mut out.entry_slot[(i - first) * ncap..];
+        for (&j, entry) in nb.of(i).iter().zip(entries.iter_mut()) {
+            let s = separation(w, &pi, &sh.pos[j as usize]);
             let r2 = dot(&s, &s);
             // Touching iff r² < d²(1 + 10⁻⁹) and d − √r² > 0. Below d²(1 − 10⁻⁹) the second
             // holds for sure, so the root is taken here only in a thin band around d² (rare, so
@@ -615,30 +684,37 @@ pub(crate) fn forces(
             batch.r2[len] = r2;
             batch.i[len] = i as u32;
             batch.j[len] = j;
+            *entry = if touching {
+                (at + k) as u32
+            } else {
+                sh.untouched
+            };
             len += usize::from(touching);
             k += usize::from(touching);
         }
         batch.len = len;
-        c.count[i] = k as u32;
+        out.count[i - first] = k as u32;
         at += k;
     }
-    batch.flush(&scene, sums, c.next_partner, c.next_history);
+    batch.flush(&scene, out);
 
     // The floor: a sphere of infinite mass and radius below i, n = −ŷ; the slip and the normal
-    // velocity as v_rel = ẏ_f ŷ − v_i − R ω_i × n gives them. In a pass of its own: nothing
-    // adds to i's sums after i's own contacts, so its floor contact is still the last term.
-    for (i, (pi, hi)) in pos.iter().zip(half.iter()).enumerate() {
+    // velocity as v_rel = ẏ_f ŷ − v_i − R ω_i × n gives them. Its load is added to i's sums
+    // after all of i's pair contacts, by the gather.
+    let floor = sh.at;
+    for i in first..end {
+        let (pi, hi) = (&sh.pos[i], &sh.half[i]);
         let alpha = r - (pi[1] - floor.height);
         if alpha <= 0.0 {
-            c.floor_on[i] = 0;
+            out.floor_on[i - first] = 0;
             continue;
         }
         if batch.len == BATCH {
-            batch.flush_floor(&scene, sums, c.floor);
+            batch.flush_floor(&scene, out);
         }
         let (vi, oi) = ([hi[0], hi[1], hi[2]], [hi[3], hi[4], hi[5]]);
-        let h = if c.floor_on[i] == 1 {
-            c.floor[i]
+        let h = if sh.floor_on[i] == 1 {
+            sh.floor[i]
         } else {
             FRESH
         };
@@ -649,7 +725,7 @@ pub(crate) fn forces(
             floor.velocity - vi[1] - r * spin[1],
             -vi[2] - r * spin[2],
         ];
-        let ds = [rel[0] * slip_dt, 0.0, rel[2] * slip_dt];
+        let ds = [rel[0] * sh.slip_dt, 0.0, rel[2] * sh.slip_dt];
         let len = batch.len;
         batch.lanes.set(
             len,
@@ -663,19 +739,208 @@ pub(crate) fn forces(
         );
         batch.i[len] = i as u32;
         batch.len = len + 1;
-        c.floor_on[i] = 1;
+        out.floor_on[i - first] = 1;
     }
-    batch.flush_floor(&scene, sums, c.floor);
+    batch.flush_floor(&scene, out);
+}
+
+/// A part's outputs in the gather: its particles' v, ω, F and torque at t_{n+1}.
+struct GatherPart<'a> {
+    first: usize,
+    vel: &'a mut [[f64; 3]],
+    omega: &'a mut [[f64; 3]],
+    force: &'a mut [[f64; 3]],
+    torque: &'a mut [[f64; 3]],
+}
+
+/// What every part of the gather reads.
+struct GatherShared<'a> {
+    half: &'a [[f64; 6]],
+    load: &'a [[f64; 6]],
+    entry_slot: &'a [u32],
+    /// The new contacts.
+    count: &'a [u32],
+    start: &'a [u32],
+    floor_on: &'a [u32],
+    floor_load: &'a [[f64; 6]],
+    nb: &'a Neighbours<'a>,
+    /// `(h/m, h/I, h g)` of the second half kick, `None` to take the velocities as they are.
+    kick: Option<(f64, f64, f64)>,
+}
+
+/// The gather of one part: each particle's sums in the fixed order (its contacts with lower
+/// partners by ascending partner, its own contacts by ascending partner, its floor contact),
+/// exactly the terms and order of one contact after the other in particle order; then the
+/// second half kick `v = v½ + ½ a Δt`, ω likewise. Writes only `out`.
+fn gather_part(sh: &GatherShared<'_>, out: &mut GatherPart<'_>) {
+    let first = out.first;
+    let parts = out
+        .vel
+        .iter_mut()
+        .zip(out.omega.iter_mut())
+        .zip(out.force.iter_mut().zip(out.torque.iter_mut()));
+    for (i, ((vel, omega), (force, torque))) in (first..).zip(parts) {
+        let mut s = [0.0f64; 6];
+        // i's contacts with lower partners: i is their j, so they push i by −f, twist it by the
+        // torque. An entry that does not touch points at the untouched load.
+        for &e in sh.nb.incoming(i) {
+            let l = &sh.load[sh.entry_slot[e as usize] as usize];
+            for a in 0..3 {
+                s[a] -= l[a];
+                s[3 + a] += l[3 + a];
+            }
+        }
+        let own = sh.start[i] as usize;
+        for l in &sh.load[own..own + sh.count[i] as usize] {
+            for a in 0..6 {
+                s[a] += l[a];
+            }
+        }
+        if sh.floor_on[i] == 1 {
+            let l = &sh.floor_load[i];
+            for a in 0..6 {
+                s[a] += l[a];
+            }
+        }
+        let u = &sh.half[i];
+        let (f, t) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
+        (*vel, *omega) = match sh.kick {
+            Some((hm, hi, hg)) => (
+                [u[0] + f[0] * hm, u[1] + f[1] * hm - hg, u[2] + f[2] * hm],
+                [u[3] + t[0] * hi, u[4] + t[1] * hi, u[5] + t[2] * hi],
+            ),
+            None => ([u[0], u[1], u[2]], [u[3], u[4], u[5]]),
+        };
+        *force = f;
+        *torque = t;
+    }
+}
+
+/// Forces and torques at `b.pos` from the contacts among the listed pairs (lists covering the
+/// positions, slots checked by [`Neighbours::cover`]) with the slip `v_rel · slip_dt` from the
+/// velocities in `b.half`, then v and ω at the end of the step (`kick`, or `b.half`'s as they
+/// are); every part run by `exec`. Once all have run, the new contacts, v, ω, F and torque are
+/// swapped in.
+///
+/// Two phases: the contact pass (each part's pair contacts, stored by slot with what they do to
+/// their lower particle, and its floor contacts), then the gather (each particle's sums, taken in
+/// the order above). So each sum receives the same terms in the same order as one contact after
+/// the other in particle order (i's pairs, then i's floor contact) would give it, whatever the
+/// executor.
+///
+/// # Errors
+/// [`Error::InvalidArgument`] if the executor left a part unrun; nothing but scratch has changed
+/// then.
+#[allow(clippy::too_many_arguments)]
+fn forces(
+    law: &Law,
+    b: &mut Bodies<'_>,
+    c: &mut Contacts<'_>,
+    nb: &Neighbours<'_>,
+    floor: Floor,
+    slip_dt: f64,
+    kick: Option<(f64, f64, f64)>,
+    exec: &mut dyn Executor,
+) -> Result<(), Error> {
+    let n = b.pos.len();
+    let cap = c.capacity;
+    let untouched = n * cap;
+    c.load[untouched] = UNTOUCHED;
+    {
+        let mut count = chunks(c.next_count, n, 1).into_iter();
+        let mut start = chunks(c.next_start, n, 1).into_iter();
+        let mut partner = chunks(c.next_partner, n, cap).into_iter();
+        let mut history = chunks(c.next_history, n, cap).into_iter();
+        let mut load = chunks(c.load, n, cap).into_iter();
+        let mut entry = chunks(c.entry_slot, n, nb.capacity).into_iter();
+        let mut floor_on = chunks(c.next_floor_on, n, 1).into_iter();
+        let mut floor_h = chunks(c.next_floor, n, 1).into_iter();
+        let mut floor_load = chunks(b.sums, n, 1).into_iter();
+        let mut items: [PairPart<'_>; PARTS] = core::array::from_fn(|p| PairPart {
+            first: bound(n, p),
+            count: count.next().unwrap_or_default(),
+            start: start.next().unwrap_or_default(),
+            partner: partner.next().unwrap_or_default(),
+            history: history.next().unwrap_or_default(),
+            load: load.next().unwrap_or_default(),
+            entry_slot: entry.next().unwrap_or_default(),
+            floor_on: floor_on.next().unwrap_or_default(),
+            floor: floor_h.next().unwrap_or_default(),
+            floor_load: floor_load.next().unwrap_or_default(),
+        });
+        let shared = PairShared {
+            law,
+            pos: b.pos,
+            half: b.half,
+            count: c.count,
+            start: c.start,
+            partner: c.partner,
+            history: c.history,
+            floor_on: c.floor_on,
+            floor: c.floor,
+            capacity: cap,
+            nb,
+            untouched: untouched as u32,
+            at: floor,
+            slip_dt,
+        };
+        phase(exec, &mut items, |out, s| {
+            pair_part(&shared, out, s.batch())
+        })?;
+    }
+    {
+        let mut vel = chunks(b.next_vel, n, 1).into_iter();
+        let mut omega = chunks(b.next_omega, n, 1).into_iter();
+        let mut force = chunks(b.next_force, n, 1).into_iter();
+        let mut torque = chunks(b.next_torque, n, 1).into_iter();
+        let mut items: [GatherPart<'_>; PARTS] = core::array::from_fn(|p| GatherPart {
+            first: bound(n, p),
+            vel: vel.next().unwrap_or_default(),
+            omega: omega.next().unwrap_or_default(),
+            force: force.next().unwrap_or_default(),
+            torque: torque.next().unwrap_or_default(),
+        });
+        let shared = GatherShared {
+            half: b.half,
+            load: c.load,
+            entry_slot: c.entry_slot,
+            count: c.next_count,
+            start: c.next_start,
+            floor_on: c.next_floor_on,
+            floor_load: b.sums,
+            nb,
+            kick,
+        };
+        phase(exec, &mut items, |out, _| gather_part(&shared, out))?;
+    }
+    core::mem::swap(&mut c.count, &mut c.next_count);
     core::mem::swap(&mut c.start, &mut c.next_start);
     core::mem::swap(&mut c.partner, &mut c.next_partner);
     core::mem::swap(&mut c.history, &mut c.next_history);
+    core::mem::swap(&mut c.floor_on, &mut c.next_floor_on);
+    core::mem::swap(&mut c.floor, &mut c.next_floor);
+    core::mem::swap(&mut b.vel, &mut b.next_vel);
+    core::mem::swap(&mut b.omega, &mut b.next_omega);
+    core::mem::swap(&mut b.force, &mut b.next_force);
+    core::mem::swap(&mut b.torque, &mut b.next_torque);
+    Ok(())
 }
 
-/// One velocity-Verlet step to the floor state `floor` at t_{n+1}.
+/// A part's outputs in the first half kick and drift: its particles' drifted positions and
+/// half-step velocities, and whether one of them has moved skin/2 since the lists were built.
+struct KickPart<'a> {
+    first: usize,
+    next: &'a mut [[f64; 3]],
+    half: &'a mut [[f64; 6]],
+    moved: bool,
+}
+
+/// One velocity-Verlet step to the floor state `floor` at t_{n+1}, its parts run by `exec`.
 ///
 /// # Errors
-/// [`Error::Capacity`] if the contacts at t_{n+1} would overflow a particle's slots; the state is
-/// then exactly as before the call (only scratch was written).
+/// [`Error::Capacity`] if the contacts at t_{n+1} would overflow a particle's slots;
+/// [`Error::InvalidArgument`] if the executor left a part unrun. The state is then exactly as
+/// before the call (only scratch was written).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn step(
     b: &mut Bodies<'_>,
@@ -686,51 +951,55 @@ pub(crate) fn step(
     m: &Inertia,
     floor: Floor,
     dt: f64,
+    exec: &mut dyn Executor,
 ) -> Result<(), Error> {
     let h = 0.5 * dt;
     let (hm, hi) = (h / m.mass, h / m.inertia);
     let hg = h * m.gravity;
     let w = &law.world;
-    // Zipped, so that no array is bounds-checked per particle.
-    let kick = b
-        .pos
-        .iter()
-        .zip(b.vel.iter().zip(b.force.iter()))
-        .zip(b.omega.iter().zip(b.torque.iter()))
-        .zip(
-            b.next
-                .iter_mut()
-                .zip(b.half.iter_mut().zip(b.sums.iter_mut())),
-        );
-    for (((p, (v, f)), (o, t)), (next, (half, sums))) in kick {
-        let vh = [v[0] + f[0] * hm, v[1] + f[1] * hm - hg, v[2] + f[2] * hm];
-        let wh = [o[0] + t[0] * hi, o[1] + t[1] * hi, o[2] + t[2] * hi];
-        *next = [
-            World::wrap(p[0] + vh[0] * dt, w.lx),
-            p[1] + vh[1] * dt,
-            World::wrap(p[2] + vh[2] * dt, w.lz),
-        ];
-        *half = [vh[0], vh[1], vh[2], wh[0], wh[1], wh[2]];
-        // The force pass's sums start from zero (scratch: harmless if the step is refused).
-        *sums = [0.0; 6];
-    }
-    nb.cover(w, b.next, grid, c.capacity)?;
+    let n = b.pos.len();
+    let expired = nb.expired();
+    let moved = {
+        let mut next = chunks(b.next, n, 1).into_iter();
+        let mut half = chunks(b.half, n, 1).into_iter();
+        let mut items: [KickPart<'_>; PARTS] = core::array::from_fn(|p| KickPart {
+            first: bound(n, p),
+            next: next.next().unwrap_or_default(),
+            half: half.next().unwrap_or_default(),
+            moved: false,
+        });
+        let (pos, vel, force, omega, torque) = (&*b.pos, &*b.vel, &*b.force, &*b.omega, &*b.torque);
+        let shared_nb = &*nb;
+        phase(exec, &mut items, |out, _| {
+            let r = out.first..out.first + out.next.len();
+            // Zipped, so that no array is bounds-checked per particle.
+            let kick = pos[r.clone()]
+                .iter()
+                .zip(vel[r.clone()].iter().zip(force[r.clone()].iter()))
+                .zip(omega[r.clone()].iter().zip(torque[r.clone()].iter()))
+                .zip(out.next.iter_mut().zip(out.half.iter_mut()));
+            for (((p, (v, f)), (o, t)), (next, half)) in kick {
+                let vh = [v[0] + f[0] * hm, v[1] + f[1] * hm - hg, v[2] + f[2] * hm];
+                let wh = [o[0] + t[0] * hi, o[1] + t[1] * hi, o[2] + t[2] * hi];
+                *next = [
+                    World::wrap(p[0] + vh[0] * dt, w.lx),
+                    p[1] + vh[1] * dt,
+                    World::wrap(p[2] + vh[2] * dt, w.lz),
+                ];
+                *half = [vh[0], vh[1], vh[2], wh[0], wh[1], wh[2]];
+            }
+            // The skin test (not needed when the lists are rebuilt anyway).
+            out.moved = !expired && shared_nb.moved(w, out.next, &shared_nb.reference[r]);
+        })?;
+        items.iter().any(|p| p.moved)
+    };
+    nb.cover(w, b.next, grid, c.capacity, moved)?;
     core::mem::swap(&mut b.pos, &mut b.next);
-    forces(law, b.pos, b.half, b.sums, c, nb, floor, dt);
-    let kick = b
-        .half
-        .iter()
-        .zip(b.sums.iter())
-        .zip(b.vel.iter_mut().zip(b.omega.iter_mut()))
-        .zip(b.force.iter_mut().zip(b.torque.iter_mut()));
-    for (((u, s), (vel, omega)), (force, torque)) in kick {
-        let (f, t) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
-        *vel = [u[0] + f[0] * hm, u[1] + f[1] * hm - hg, u[2] + f[2] * hm];
-        *omega = [u[3] + t[0] * hi, u[4] + t[1] * hi, u[5] + t[2] * hi];
-        *force = f;
-        *torque = t;
+    let done = forces(law, b, c, nb, floor, dt, Some((hm, hi, hg)), exec);
+    if done.is_err() {
+        core::mem::swap(&mut b.pos, &mut b.next);
     }
-    Ok(())
+    done
 }
 
 /// Velocities and angular velocities to import.
@@ -753,7 +1022,7 @@ pub(crate) fn import(
     velocities: Option<Velocities<'_>>,
 ) -> Result<(), Error> {
     nb.valid = false;
-    nb.cover(&law.world, b.next, grid, c.capacity)?;
+    nb.cover(&law.world, b.next, grid, c.capacity, true)?;
     c.count.fill(0);
     core::mem::swap(&mut b.pos, &mut b.next);
     if let Some((vel, omega)) = velocities {
@@ -767,16 +1036,6 @@ pub(crate) fn import(
     for ((u, v), o) in b.half.iter_mut().zip(b.vel.iter()).zip(b.omega.iter()) {
         *u = [v[0], v[1], v[2], o[0], o[1], o[2]];
     }
-    b.sums.fill([0.0; 6]);
-    forces(law, b.pos, b.half, b.sums, c, nb, floor, 0.0);
-    for ((s, f), t) in b
-        .sums
-        .iter()
-        .zip(b.force.iter_mut())
-        .zip(b.torque.iter_mut())
-    {
-        *f = [s[0], s[1], s[2]];
-        *t = [s[3], s[4], s[5]];
-    }
-    Ok(())
+    // On the calling thread: a serial executor runs every part.
+    forces(law, b, c, nb, floor, 0.0, None, &mut Serial)
 }

@@ -21,10 +21,12 @@ mod integrate;
 mod pair;
 mod protocol;
 mod replay;
+pub mod tasks;
 
 pub use config::{collision_time, DmdConfig, HalfSine, STANDARD_GRAVITY};
 pub use integrate::Floor;
 pub use protocol::{FloorDrive, FloorTable};
+pub use tasks::{Executor, Part, Serial, PARTS};
 
 use crate::grid::NeighbourGrid;
 use crate::measure::{self, Bed};
@@ -230,6 +232,10 @@ impl<'a> Dmd<'a> {
                 v.fill([0.0; 6]);
                 v
             },
+            next_vel: carve.vectors(n),
+            next_omega: carve.vectors(n),
+            next_force: carve.vectors(n),
+            next_torque: carve.vectors(n),
         };
         let history = carve
             .floats(History::FLOATS * n * cap)
@@ -259,9 +265,14 @@ impl<'a> Dmd<'a> {
                 f
             },
             floor,
+            next_count: carve.words(n),
             next_start: carve.words(n),
             next_partner: carve.words(n * cap),
             next_history,
+            next_floor_on: carve.words(n),
+            next_floor: carve.floats(History::FLOATS * n).as_chunks_mut::<7>().0,
+            load: carve.floats(6 * (n * cap + 1)).as_chunks_mut::<6>().0,
+            entry_slot: carve.words(n * derived.neighbour_capacity),
         };
         let grid = NeighbourGrid::new(
             derived.cells,
@@ -279,6 +290,8 @@ impl<'a> Dmd<'a> {
             count: carve.words(n),
             list: carve.words(n * derived.neighbour_capacity),
             reference: carve.vectors(n),
+            rev_start: carve.words(n + 1),
+            rev: carve.words(n * derived.neighbour_capacity),
             longest: 0,
             valid: false,
         };
@@ -559,6 +572,16 @@ impl<'a> Dmd<'a> {
     /// [`Dmd::advance_path`]), [`Error::Capacity`] if a step would overflow the contact slots: the
     /// simulation is then left just before that step, the operation still open.
     pub fn advance(&mut self, budget: u64) -> Result<Progress, Error> {
+        self.advance_on(budget, &mut Serial)
+    }
+
+    /// [`Dmd::advance`] with each step's parts run by `exec` (the host's task system, see
+    /// [`tasks`]): the same bits as [`Serial`], for any executor and number of workers.
+    ///
+    /// # Errors
+    /// As [`Dmd::advance`], and [`Error::InvalidArgument`] if `exec` returned with a part of a
+    /// step unrun: the simulation is then left just before that step.
+    pub fn advance_on(&mut self, budget: u64, exec: &mut dyn Executor) -> Result<Progress, Error> {
         let mut used = 0;
         loop {
             let floor = match self.phase {
@@ -568,7 +591,7 @@ impl<'a> Dmd<'a> {
                 Phase::Tap(tap) => tap.floor_at_step(self.op.steps + 1, self.derived.dt),
                 _ => (self.floor.height, 0.0),
             };
-            self.step_to(floor.0, floor.1)?;
+            self.step_to(floor.0, floor.1, exec)?;
             used += 1;
         }
     }
@@ -585,6 +608,19 @@ impl<'a> Dmd<'a> {
         budget: u64,
         drive: &mut impl FloorDrive,
     ) -> Result<Progress, Error> {
+        self.advance_path_on(budget, drive, &mut Serial)
+    }
+
+    /// [`Dmd::advance_path`] with each step's parts run by `exec`, as [`Dmd::advance_on`].
+    ///
+    /// # Errors
+    /// As [`Dmd::advance_path`], and [`Error::InvalidArgument`] as [`Dmd::advance_on`].
+    pub fn advance_path_on(
+        &mut self,
+        budget: u64,
+        drive: &mut impl FloorDrive,
+        exec: &mut dyn Executor,
+    ) -> Result<Progress, Error> {
         match self.phase {
             Phase::Idle => return Err(Error::Idle),
             Phase::Path(_) => {}
@@ -596,7 +632,7 @@ impl<'a> Dmd<'a> {
             if !(y.is_finite() && v.is_finite()) {
                 return Err(Error::NotFinite);
             }
-            self.step_to(y, v)?;
+            self.step_to(y, v, exec)?;
             used += 1;
         }
         Ok(self.progress(used))
@@ -883,7 +919,7 @@ impl<'a> Dmd<'a> {
     }
 
     /// One step of the current operation to the floor state `(y, v)`, then its events.
-    fn step_to(&mut self, y: f64, v: f64) -> Result<(), Error> {
+    fn step_to(&mut self, y: f64, v: f64, exec: &mut dyn Executor) -> Result<(), Error> {
         let law = self.law(self.phase == Phase::Pour);
         let floor = Floor {
             height: y,
@@ -903,6 +939,7 @@ impl<'a> Dmd<'a> {
             &inertia,
             floor,
             self.derived.dt,
+            exec,
         )?;
         self.floor = floor;
         self.steps += 1;

@@ -1,0 +1,179 @@
+//! One DMD bed on several threads gives the same bits as on one: the parts of a step
+//! (`tapsim_kernel::dmd::tasks`) are run by executors of 1–4 std threads, in reverse order, in
+//! uneven groups, and the whole state (its hash, which covers positions, velocities, forces,
+//! every contact history and the floor) must match the serial run's after a pour and through a
+//! tap. An executor that leaves a part unrun gets the step refused, the simulation unchanged.
+
+use tapsim_kernel::dmd::tasks::{self, Executor, Part};
+use tapsim_kernel::dmd::{Dmd, DmdConfig, Serial, PARTS};
+use tapsim_kernel::{Error, Storage};
+
+fn new_dmd(config: &DmdConfig) -> Dmd<'static> {
+    let size = Dmd::storage_size(config).expect("valid config");
+    let floats = Box::leak(vec![0.0f64; size.floats].into_boxed_slice());
+    let words = Box::leak(vec![0u32; size.words].into_boxed_slice());
+    Dmd::new(config, Storage { floats, words }).expect("storage")
+}
+
+/// `k` scoped std threads, each running one contiguous group of parts.
+struct Threads(usize);
+
+impl Executor for Threads {
+    fn run(&mut self, parts: &mut [Part<'_>]) {
+        let per = parts.len().div_ceil(self.0).max(1);
+        std::thread::scope(|s| {
+            for group in parts.chunks_mut(per) {
+                s.spawn(move || tasks::run(group));
+            }
+        });
+    }
+}
+
+/// Every part on its own, last part first.
+struct Reversed;
+
+impl Executor for Reversed {
+    fn run(&mut self, parts: &mut [Part<'_>]) {
+        for k in (0..parts.len()).rev() {
+            tasks::run(&mut parts[k..k + 1]);
+        }
+    }
+}
+
+/// Uneven groups (1, 2, 3, … parts), the later groups on a second thread first.
+struct Uneven;
+
+impl Executor for Uneven {
+    fn run(&mut self, parts: &mut [Part<'_>]) {
+        let (head, tail) = parts.split_at_mut(parts.len() / 3);
+        std::thread::scope(|s| {
+            s.spawn(move || {
+                let mut rest = tail;
+                let mut size = 1;
+                while !rest.is_empty() {
+                    let (g, r) = rest.split_at_mut(size.min(rest.len()));
+                    tasks::run(g);
+                    rest = r;
+                    size += 1;
+                }
+            });
+            tasks::run(head);
+        });
+        // Running parts again does nothing.
+        tasks::run(parts);
+    }
+}
+
+/// Runs every part but the last at its call number `fail_at` (a step has three phases: the
+/// kick and drift, the contacts, the gather).
+struct Forgetful {
+    calls: usize,
+    fail_at: usize,
+}
+
+impl Executor for Forgetful {
+    fn run(&mut self, parts: &mut [Part<'_>]) {
+        let n = parts.len();
+        let skip = usize::from(self.calls == self.fail_at);
+        self.calls += 1;
+        tasks::run(&mut parts[..n - skip]);
+    }
+}
+
+fn config(particles: u32, seed: u64) -> DmdConfig {
+    DmdConfig {
+        particles,
+        box_x: 5.0,
+        box_z: 5.0,
+        max_pour_steps: 20_000,
+        pour_fraction: 0.3,
+        seed,
+        ..DmdConfig::default()
+    }
+}
+
+/// The bed after a capped pour, every step run through `exec`, and its snapshot.
+fn poured(config: &DmdConfig, exec: &mut dyn Executor) -> (u64, Vec<u8>) {
+    let mut sim = new_dmd(config);
+    sim.begin_pour().expect("pour");
+    let p = sim.advance_on(u64::MAX, exec).expect("pour steps");
+    assert!(p.done());
+    let m = sim.measure().expect("measure");
+    assert!(m.pair_contacts > 0 && m.floor_contacts > 0, "{m:?}");
+    let mut snap = vec![0u8; sim.snapshot_size()];
+    sim.write_snapshot(&mut snap).expect("snapshot");
+    (sim.state_hash(), snap)
+}
+
+/// State hashes after each of three slices of a tap from the poured bed (the lift, with its
+/// neighbour-list rebuilds), every step run through `exec`.
+fn tapped(config: &DmdConfig, bed: &[u8], exec: &mut dyn Executor) -> Vec<u64> {
+    let mut sim = new_dmd(config);
+    sim.read_snapshot(bed).expect("restore");
+    sim.begin_tap().expect("tap");
+    (0..3)
+        .map(|_| {
+            sim.advance_on(300, exec).expect("tap steps");
+            sim.state_hash()
+        })
+        .collect()
+}
+
+#[test]
+fn any_executor_gives_the_serial_bits() {
+    // 200 spheres, and 40 (fewer than PARTS: most parts are empty).
+    for (n, seed) in [(200, 11), (40, 12)] {
+        let c = config(n, seed);
+        let (hash, bed) = poured(&c, &mut Serial);
+        // Advancing without an executor is the serial executor.
+        let mut plain = new_dmd(&c);
+        plain.pour().expect("pour");
+        assert_eq!(plain.state_hash(), hash);
+        assert_eq!(poured(&c, &mut Reversed).0, hash, "reversed pour, N = {n}");
+        let serial = tapped(&c, &bed, &mut Serial);
+        for k in 1..=4 {
+            assert_eq!(
+                tapped(&c, &bed, &mut Threads(k)),
+                serial,
+                "{k} threads, N = {n}"
+            );
+        }
+        assert_eq!(tapped(&c, &bed, &mut Reversed), serial, "reversed, N = {n}");
+        assert_eq!(tapped(&c, &bed, &mut Uneven), serial, "uneven, N = {n}");
+    }
+}
+
+#[test]
+fn a_part_left_unrun_refuses_the_step() {
+    const { assert!(PARTS >= 2) };
+    let c = config(200, 13);
+    let mut sim = new_dmd(&c);
+    sim.pour().expect("pour");
+    sim.begin_tap().expect("tap");
+    sim.advance(300).expect("lift");
+    let mut before = vec![0u8; sim.snapshot_size()];
+    sim.write_snapshot(&mut before).expect("snapshot");
+    let steps = sim.steps();
+    // Each phase of the first step, then the first phase of the second step.
+    for fail_at in [0, 1, 2, 3] {
+        let mut exec = Forgetful { calls: 0, fail_at };
+        assert_eq!(sim.advance_on(5, &mut exec), Err(Error::InvalidArgument));
+        let mut after = vec![0u8; sim.snapshot_size()];
+        sim.write_snapshot(&mut after).expect("snapshot");
+        assert_eq!(sim.steps(), steps + fail_at as u64 / 3);
+        if fail_at < 3 {
+            assert!(
+                before == after,
+                "a step refused in phase {fail_at} changed the state"
+            );
+        } else {
+            sim.read_snapshot(&before).expect("back");
+        }
+    }
+    // It goes on as if nothing had happened: the same bits as a twin that never saw it.
+    let mut twin = new_dmd(&c);
+    twin.read_snapshot(&before).expect("restore");
+    sim.advance(200).expect("steps");
+    twin.advance(200).expect("steps");
+    assert_eq!(sim.state_hash(), twin.state_hash());
+}
