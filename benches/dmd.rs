@@ -1,11 +1,14 @@
 //! Criterion bench of the DMD kernel (issue 7 item 7): `dmd_step`, the cost of one time step per
-//! particle on the settled paper bed (N = 3456, 12 d × 12 d, the paper preset). The bed is poured
-//! once, outside the timed part; see `benches/README.md` for how and for the latest figures.
+//! particle on the settled paper bed (N = 3456, 12 d × 12 d, the paper preset), and (issue 19)
+//! `dmd_step_parallel`, the same steps with their parts run on 1 and 2 rayon workers. The bed is
+//! poured once, outside the timed part; see `benches/README.md` for how and for the latest
+//! figures.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use tapsim_kernel::dmd::tasks::{self, Executor, Part};
 use tapsim_kernel::dmd::{Dmd, DmdConfig};
 use tapsim_kernel::Storage;
 
@@ -71,5 +74,55 @@ fn dmd_step(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, dmd_step);
+/// A step's parts on `workers` threads of the current rayon pool: cut into that many contiguous
+/// groups, one `rayon::join` per cut (the calling thread runs the first group).
+struct Rayon {
+    workers: usize,
+}
+
+fn split(parts: &mut [Part<'_>], workers: usize) {
+    if workers <= 1 || parts.len() <= 1 {
+        tasks::run(parts);
+        return;
+    }
+    let left = workers / 2;
+    let (a, b) = parts.split_at_mut(parts.len() * left / workers);
+    rayon::join(|| split(a, left), || split(b, workers - left));
+}
+
+impl Executor for Rayon {
+    fn run(&mut self, parts: &mut [Part<'_>]) {
+        split(parts, self.workers);
+    }
+}
+
+fn dmd_step_parallel(c: &mut Criterion) {
+    let mut sim = paper_bed();
+    let n = sim.positions().len() as u64;
+    let mut g = c.benchmark_group("dmd_step_parallel");
+    g.throughput(Throughput::Elements(n * STEPS))
+        .sample_size(20)
+        .warm_up_time(Duration::from_secs(2))
+        .measurement_time(Duration::from_secs(10));
+    for workers in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(workers)
+            .build()
+            .expect("rayon pool");
+        g.bench_function(format!("paper/{workers}"), |b| {
+            // The whole iteration inside the pool: the calling thread is a worker, so a join
+            // costs a push and a steal, not a wake-up from outside.
+            pool.install(|| {
+                let mut exec = Rayon { workers };
+                b.iter(|| {
+                    sim.begin_run(STEPS).expect("run");
+                    black_box(sim.advance_on(u64::MAX, &mut exec).expect("steps"))
+                })
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, dmd_step, dmd_step_parallel);
 criterion_main!(benches);

@@ -1,19 +1,26 @@
 //! Runs an ensemble: every realization of every arm, pour then taps, in parallel.
 //!
-//! The ensemble advances in lock step, one tap at a time across all simulations. After each tap
-//! every realization keeps a snapshot of its state in memory; a [`Sink`] is told when a tap is
-//! complete in every realization (to append its rows) and when to save the snapshots (a
-//! checkpoint). A stop request ([`crate::signals`]) abandons the taps in progress: the snapshots
-//! still hold the last completed tap, so nothing done is lost and `--resume` redoes the rest.
-//! Realization k of an arm runs with `stream = k` of the seed and is touched by one thread at a
-//! time, and the averages are taken in realization order, so the results do not depend on the
-//! number of threads, on slicing, or on where a study was stopped and resumed.
+//! Realizations run their taps independently: `--threads` runners take the realization furthest
+//! behind (lowest tap, then lowest index) and run its next tap, so a slow core never idles the
+//! others, and no realization runs more than [`LEAD`] taps ahead of the tables. When there are
+//! fewer realizations than threads, each DMD bed also runs the parts of its steps on its share of
+//! the threads (`tapsim_kernel::dmd::tasks`, through a rayon pool). The main thread assembles
+//! the tables in tap order: once a tap is complete in every realization a [`Sink`] is told (to
+//! append its rows) and, when due, to save the snapshots of that tap (a checkpoint). A stop
+//! request ([`crate::signals`]) abandons the taps in progress: the snapshots still hold a
+//! completed tap, so nothing done is lost and `--resume` redoes the rest. Realization k of an arm
+//! runs with `stream = k` of the seed and is touched by one thread at a time (its bed's parts
+//! aside, which give the same bits on any number of workers), and the averages are taken in
+//! realization order, so the results do not depend on the number of threads, on slicing, on
+//! which runner ran which tap, or on where a study was stopped and resumed.
 
+use std::collections::BTreeMap;
 use std::io::IsTerminal;
+use std::sync::{mpsc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
+use tapsim_kernel::dmd::tasks::{self, Executor, Part};
 use tapsim_kernel::dmd::{self, Dmd, HalfSine};
 use tapsim_kernel::mc::{Mc, McConfig, Outcome, Tap};
 use tapsim_kernel::Storage;
@@ -28,6 +35,55 @@ pub use crate::signals::STOP;
 const MC_SLICE: u64 = 1 << 20;
 /// Time steps (DMD) per slice between checks for a stop request.
 const DMD_SLICE: u64 = 200;
+/// Taps a realization may run ahead of the first tap not yet in the tables (what it completes
+/// ahead is held in memory until then).
+pub const LEAD: u32 = 8;
+
+/// A DMD step's parts on `workers` threads of the rayon pool the caller runs in: cut into that
+/// many contiguous groups, one `rayon::join` per cut (the calling thread runs the first group).
+struct Rayon {
+    workers: usize,
+}
+
+fn split(parts: &mut [Part<'_>], workers: usize) {
+    if workers <= 1 || parts.len() <= 1 {
+        tasks::run(parts);
+        return;
+    }
+    let left = workers / 2;
+    let (a, b) = parts.split_at_mut(parts.len() * left / workers);
+    rayon::join(|| split(a, left), || split(b, workers - left));
+}
+
+impl Executor for Rayon {
+    fn run(&mut self, parts: &mut [Part<'_>]) {
+        split(parts, self.workers);
+    }
+}
+
+/// How a realization's bed runs its steps: on the calling thread, or on `workers` threads of a
+/// pool.
+#[derive(Clone, Copy)]
+enum Exec<'p> {
+    Serial,
+    Pool(&'p rayon::ThreadPool, usize),
+}
+
+impl Exec<'_> {
+    fn advance(
+        self,
+        dmd: &mut Dmd<'_>,
+        budget: u64,
+    ) -> Result<dmd::Progress, tapsim_kernel::Error> {
+        match self {
+            Exec::Serial => dmd.advance(budget),
+            // Inside the pool, so that the joins are a push and a steal among its workers.
+            Exec::Pool(pool, workers) => {
+                pool.install(|| dmd.advance_on(budget, &mut Rayon { workers }))
+            }
+        }
+    }
+}
 
 /// What one pour or tap of one realization left behind.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -282,7 +338,7 @@ impl Sim<'_> {
 
     /// Pours; returns the trials or steps and the outcome, or `None` if a stop request
     /// abandoned it.
-    fn pour(&mut self) -> Result<Option<(u64, Outcome)>, String> {
+    fn pour(&mut self, exec: Exec<'_>) -> Result<Option<(u64, Outcome)>, String> {
         match &mut self.engine {
             Engine::Mc(mc) => {
                 mc.begin_pour().map_err(|e| format!("pour: {e}"))?;
@@ -317,8 +373,8 @@ impl Sim<'_> {
                     if stopping() {
                         return Ok(None);
                     }
-                    let p = dmd
-                        .advance(DMD_SLICE)
+                    let p = exec
+                        .advance(dmd, DMD_SLICE)
                         .map_err(|e| format!("pour: {e} (at step {})", dmd.steps()))?;
                     if p.done() {
                         return Ok(Some((p.steps, dmd_outcome(p.outcome))));
@@ -330,7 +386,12 @@ impl Sim<'_> {
 
     /// Runs one tap of `shake`; returns the trials or steps and the outcome, or `None` if a stop
     /// request abandoned it.
-    fn tap(&mut self, shake: Shake, t: u32) -> Result<Option<(u64, Outcome)>, String> {
+    fn tap(
+        &mut self,
+        shake: Shake,
+        t: u32,
+        exec: Exec<'_>,
+    ) -> Result<Option<(u64, Outcome)>, String> {
         match (&mut self.engine, shake) {
             (Engine::Mc(mc), Shake::Mc(tap)) => {
                 mc.begin_tap(tap).map_err(|e| format!("tap {t}: {e}"))?;
@@ -352,8 +413,8 @@ impl Sim<'_> {
                     if stopping() {
                         return Ok(None);
                     }
-                    let p = dmd
-                        .advance(DMD_SLICE)
+                    let p = exec
+                        .advance(dmd, DMD_SLICE)
                         .map_err(|e| format!("tap {t}: {e}"))?;
                     steps += p.used;
                     if p.done() {
@@ -408,11 +469,17 @@ impl Sim<'_> {
     }
 
     /// One step of the ensemble: the pour (`t` = 0) or tap `t`, measured and saved.
-    fn step(&mut self, shake: Shake, t: u32, settings: &Settings) -> Result<Option<Step>, String> {
+    fn step(
+        &mut self,
+        shake: Shake,
+        t: u32,
+        settings: &Settings,
+        exec: Exec<'_>,
+    ) -> Result<Option<Step>, String> {
         let done = if t == 0 {
-            self.pour()?
+            self.pour(exec)?
         } else {
-            self.tap(shake, t)?
+            self.tap(shake, t, exec)?
         };
         let Some((trials, outcome)) = done else {
             return Ok(None);
@@ -612,40 +679,49 @@ pub fn run(
 
     let first = if run.poured { run.taps_done + 1 } else { 0 };
     let mut taps: Vec<Shake> = Vec::new();
-    for t in first..=settings.taps {
-        if t > 0 && taps.is_empty() {
-            taps = resolve_taps(settings, &mut run, m);
+    if run.poured {
+        taps = resolve_taps(settings, &mut run, m);
+    }
+    // What each realization's last assembled (or restored) tap left: its snapshot.
+    let mut snapshots: Vec<Vec<u8>> = sims.iter().map(|s| s.snapshot.clone()).collect();
+    // Taps each realization holds in `run` (restored ones may be a tap ahead).
+    let held: Vec<u32> = sims.iter().map(|s| s.records).collect();
+    let count = sims.len();
+    // Fewer realizations than threads: each bed gets its share of the threads for its steps.
+    let threads = settings.threads.max(1);
+    let exec_of = |i: usize| -> Exec<'_> {
+        if count >= threads || settings.dmd.is_none() {
+            return Exec::Serial;
         }
-        if stopping() {
-            run.interrupted = true;
-            break;
+        let workers = threads / count + usize::from(i < threads % count);
+        if workers > 1 {
+            Exec::Pool(&pool, workers)
+        } else {
+            Exec::Serial
         }
-        let shakes = &taps;
-        let steps: Vec<Result<Option<Step>, String>> = pool.install(|| {
-            sims.par_iter_mut()
-                .map(|s| {
-                    if s.records > t {
-                        return Ok(None); // ahead: restored from a later checkpoint
-                    }
-                    let shake = shakes
-                        .get(s.arm)
-                        .copied()
-                        .unwrap_or(Shake::Mc(Tap::Lift { gamma: 0.0 }));
-                    let step = s.step(shake, t, settings);
-                    if matches!(step, Ok(Some(_))) {
-                        bar.inc(1);
-                    }
-                    step
-                })
-                .collect()
-        });
-        for (i, step) in steps.into_iter().enumerate() {
-            match step {
-                Ok(Some(step)) => {
-                    let r = &mut run.arms[i / m].realizations[i % m];
-                    sims[i].fill(r);
-                    r.records.push(step.record);
-                    r.profiles.extend(step.profile);
+    };
+    let queue = Mutex::new(Queue {
+        idle: sims.into_iter().map(Some).collect(),
+        next: first,
+        taps: (!taps.is_empty()).then(|| taps.clone()),
+        halt: false,
+    });
+    let wake = Condvar::new();
+    let mut sink_error = None;
+    let mut next = first;
+    let mut pending: Vec<BTreeMap<u32, Done>> = (0..count).map(|_| BTreeMap::new()).collect();
+    std::thread::scope(|scope| {
+        let (tx, rx) = mpsc::channel::<Message>();
+        for _ in 0..threads.min(count) {
+            let tx = tx.clone();
+            let (queue, wake, bar, exec_of) = (&queue, &wake, &bar, &exec_of);
+            scope.spawn(move || runner(queue, wake, settings, exec_of, bar, tx));
+        }
+        drop(tx);
+        for msg in rx {
+            match msg.done {
+                Ok(Some(done)) => {
+                    pending[msg.index].insert(msg.t, done);
                 }
                 Ok(None) => {}
                 Err(e) => {
@@ -654,42 +730,224 @@ pub fn run(
                     }
                 }
             }
+            // Assemble every tap now complete in all realizations, in order.
+            while sink_error.is_none()
+                && next <= settings.taps
+                && (0..count).all(|i| held[i] > next || pending[i].contains_key(&next))
+            {
+                let t = next;
+                for (i, p) in pending.iter_mut().enumerate() {
+                    if let Some(done) = p.remove(&t) {
+                        apply(
+                            &mut run.arms[i / m].realizations[i % m],
+                            done,
+                            &mut snapshots[i],
+                        );
+                    }
+                }
+                run.taps_done = t;
+                run.poured = true;
+                run.grid_height = grid_height(&run);
+                if t == 0 {
+                    taps = resolve_taps(settings, &mut run, m);
+                }
+                run.elapsed = start.elapsed();
+                let saved = sink.tap_done(&run, t).and_then(|()| {
+                    if t % settings.checkpoint_every == 0 || t == settings.taps {
+                        sink.checkpoint(&run, &snapshots)
+                    } else {
+                        Ok(())
+                    }
+                });
+                next = t + 1;
+                {
+                    let mut q = queue.lock().unwrap_or_else(|e| e.into_inner());
+                    q.next = next;
+                    if t == 0 {
+                        q.taps = Some(taps.clone());
+                    }
+                    if saved.is_err() {
+                        q.halt = true;
+                    }
+                }
+                wake.notify_all();
+                if let Err(e) = saved {
+                    sink_error = Some(e);
+                    break;
+                }
+                let work = u64::from(t + 1) * count as u64;
+                bar.set_message(status(&run, t, settings.taps));
+                lines.tap(&run, t, settings.taps, work);
+            }
         }
-        if sims.iter().any(|s| s.records <= t) {
-            // Abandoned by a stop request, or failed: the checkpoint below keeps what is done.
-            run.interrupted |= run.failure.is_none();
-            break;
-        }
-        run.taps_done = t;
-        run.poured = true;
-        run.grid_height = grid_height(&run);
-        if t == 0 {
-            taps = resolve_taps(settings, &mut run, m);
-        }
-        run.elapsed = start.elapsed();
-        sink.tap_done(&run, t)?;
-        if t % settings.checkpoint_every == 0 || t == settings.taps {
-            let snapshots: Vec<Vec<u8>> = sims.iter().map(|s| s.snapshot.clone()).collect();
-            sink.checkpoint(&run, &snapshots)?;
-        }
-        let work: u64 = sims.iter().map(|s| u64::from(s.records)).sum();
-        bar.set_message(status(&run, t, settings.taps));
-        lines.tap(&run, t, settings.taps, work);
+    });
+    if let Some(e) = sink_error {
+        return Err(e);
     }
     bar.finish_and_clear();
+    if next <= settings.taps {
+        // Abandoned by a stop request, or failed. A realization may have completed the next tap
+        // (not in the tables): keep it, so that each is saved at its own last tap, at most one
+        // ahead of the tables (what it ran beyond is redone on resume, to the same bits).
+        run.interrupted |= run.failure.is_none();
+        for (i, p) in pending.iter_mut().enumerate() {
+            if let Some(done) = p.remove(&next) {
+                apply(
+                    &mut run.arms[i / m].realizations[i % m],
+                    done,
+                    &mut snapshots[i],
+                );
+            }
+        }
+    }
     if taps.is_empty() && run.poured {
         resolve_taps(settings, &mut run, m);
     }
     run.grid_height = grid_height(&run);
     run.elapsed = start.elapsed();
     if run.interrupted || run.failure.is_some() {
-        // Some realizations may be a tap ahead of the others: save each at its own last tap.
-        if sims.iter().all(|s| s.records > 0) {
-            let snapshots: Vec<Vec<u8>> = sims.iter().map(|s| s.snapshot.clone()).collect();
+        let all_poured = run
+            .arms
+            .iter()
+            .flat_map(|a| &a.realizations)
+            .all(|r| !r.records.is_empty());
+        if all_poured {
             sink.checkpoint(&run, &snapshots)?;
         }
     }
     Ok(run)
+}
+
+/// The realizations not being run, and what decides which may run next.
+struct Queue<'a> {
+    /// Each realization, `None` while a runner has it.
+    idle: Vec<Option<Sim<'a>>>,
+    /// The first tap not yet in the tables.
+    next: u32,
+    /// The taps as run, once every bed has poured.
+    taps: Option<Vec<Shake>>,
+    /// Stop taking work (a stop request, a failure, a file that cannot be written).
+    halt: bool,
+}
+
+/// What a realization's tap left: its record and profile, its state as the tables show it, and
+/// its snapshot.
+struct Done {
+    step: Step,
+    state: Realization,
+    snapshot: Vec<u8>,
+}
+
+/// A runner's report of one tap of realization `index`: done, abandoned by a stop request
+/// (`Ok(None)`), or failed.
+struct Message {
+    index: usize,
+    t: u32,
+    done: Result<Option<Done>, String>,
+}
+
+/// Puts a tap's results into the realization's history.
+fn apply(r: &mut Realization, done: Done, snapshot: &mut Vec<u8>) {
+    let Done {
+        step,
+        state,
+        snapshot: snap,
+    } = done;
+    r.positions = state.positions;
+    r.velocities = state.velocities;
+    r.spins = state.spins;
+    r.state_hash = state.state_hash;
+    r.grid_height = state.grid_height;
+    r.records.push(step.record);
+    r.profiles.extend(step.profile);
+    *snapshot = snap;
+}
+
+/// One runner: takes the realization furthest behind that may run (lowest tap, then lowest
+/// index; a tap only once every bed has poured, and at most [`LEAD`] ahead of the tables), runs
+/// its next tap, reports it, puts it back; until every realization is through or the queue halts.
+fn runner<'a>(
+    queue: &Mutex<Queue<'a>>,
+    wake: &Condvar,
+    settings: &Settings,
+    exec_of: &(dyn Fn(usize) -> Exec<'a> + Sync),
+    bar: &ProgressBar,
+    tx: mpsc::Sender<Message>,
+) {
+    let lock = || queue.lock().unwrap_or_else(|e| e.into_inner());
+    loop {
+        let (i, mut sim, shake) = {
+            let mut q = lock();
+            loop {
+                if q.halt || stopping() {
+                    return;
+                }
+                let pick = q
+                    .idle
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(i, s)| s.as_ref().map(|s| (s.records, i)))
+                    .filter(|&(t, _)| {
+                        t <= settings.taps && t <= q.next + LEAD && (t == 0 || q.taps.is_some())
+                    })
+                    .min();
+                if let Some((_, i)) = pick {
+                    let sim = q.idle[i].take();
+                    let shake = q
+                        .taps
+                        .as_ref()
+                        .and_then(|taps| sim.as_ref().and_then(|s| taps.get(s.arm)).copied())
+                        .unwrap_or(Shake::Mc(Tap::Lift { gamma: 0.0 }));
+                    if let Some(sim) = sim {
+                        break (i, sim, shake);
+                    }
+                }
+                let through = q
+                    .idle
+                    .iter()
+                    .all(|s| s.as_ref().is_some_and(|s| s.records > settings.taps));
+                if through {
+                    return;
+                }
+                // Woken when a tap is assembled or a realization put back; the timeout notices a
+                // stop request.
+                q = wake
+                    .wait_timeout(q, Duration::from_millis(100))
+                    .unwrap_or_else(|e| e.into_inner())
+                    .0;
+            }
+        };
+        let t = sim.records;
+        let step = sim.step(shake, t, settings, exec_of(i));
+        let done = step.map(|s| {
+            s.map(|step| {
+                bar.inc(1);
+                let mut state = Realization {
+                    records: Vec::new(),
+                    profiles: Vec::new(),
+                    positions: Vec::new(),
+                    velocities: Vec::new(),
+                    spins: Vec::new(),
+                    state_hash: 0,
+                    grid_height: 0.0,
+                };
+                sim.fill(&mut state);
+                Done {
+                    step,
+                    state,
+                    snapshot: sim.snapshot.clone(),
+                }
+            })
+        });
+        let stop = !matches!(done, Ok(Some(_)));
+        let _ = tx.send(Message { index: i, t, done });
+        {
+            let mut q = lock();
+            q.idle[i] = Some(sim);
+            q.halt |= stop;
+        }
+        wake.notify_all();
+    }
 }
 
 /// The poured ȳ, the automatic λ and each arm's tap as run, once every bed has poured.

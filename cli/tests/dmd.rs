@@ -139,6 +139,32 @@ fn dmd_study_writes_the_outputs_in_units_of_d_and_threads_do_not_change_a_bit() 
             );
         }
     }
+    // One bed on 2 and 3 threads (its steps' parts on every thread), and two beds on 3 threads
+    // (one on 2 workers, one on 1): the same bits again.
+    let single: Vec<_> = ["1", "2", "3"]
+        .iter()
+        .map(|k| {
+            let dir = root.join(format!("single{k}"));
+            ok(&study(&dir, &["--threads", k, "--realizations", "1"]));
+            files(&dir)
+        })
+        .collect();
+    let uneven = root.join("uneven");
+    ok(&study(&uneven, &["--threads", "3"]));
+    for (name, text) in files(&uneven).iter().filter(|(n, _)| *n != "summary.json") {
+        assert!(
+            text == &f1[name],
+            "{name} differs between --threads 1 and 3"
+        );
+    }
+    for other in &single[1..] {
+        for (name, text) in single[0].iter().filter(|(n, _)| *n != "summary.json") {
+            assert!(
+                text == &other[name],
+                "{name} of one bed differs with its steps on several threads"
+            );
+        }
+    }
     // Another seed, another bed.
     let three = root.join("three");
     ok(&study(&three, &["--seed", "7"]));
