@@ -8,11 +8,11 @@ use core::ffi::{c_char, c_void};
 
 use tapsim_kernel::mc::{Mc, McConfig};
 
-use crate::ptr::{self, Layout, Region};
+use crate::engine::{self, kernel};
+use crate::ptr;
 use crate::status::*;
 use crate::types::{
     self, tapsim_mc_config, tapsim_mc_info, tapsim_mc_measures, tapsim_mc_progress,
-    TAPSIM_FIELD_NONE,
 };
 
 /// A Monte Carlo simulation (opaque). Made by `tapsim_mc_init` in caller memory or by
@@ -20,46 +20,6 @@ use crate::types::{
 /// simulation must be used by one thread at a time.
 pub struct tapsim_mc {
     _private: [u8; 0],
-}
-
-/// Marks a live handle (its first field).
-pub(crate) const HANDLE_MAGIC: u32 = 0x7A95_3C01;
-
-/// What a `tapsim_mc *` points at: the start of the simulation's buffer.
-#[repr(C)]
-pub(crate) struct Handle {
-    /// [`HANDLE_MAGIC`] while live; first, so it can be checked before anything else is read.
-    pub(crate) magic: u32,
-    /// Set when a call panicked: the state may be half-updated, so every later call is refused.
-    pub(crate) poisoned: bool,
-    /// Made by `tapsim_mc_create` (tapsim frees it) rather than `tapsim_mc_init`.
-    owned: bool,
-    /// The whole buffer: caller buffers may not overlap it.
-    pub(crate) region: Region,
-    /// Bytes from the buffer's start to the handle (alignment padding).
-    offset: usize,
-    mc: Mc<'static>,
-}
-
-impl ptr::Kind for Handle {
-    type Opaque = tapsim_mc;
-    const MAGIC: u32 = HANDLE_MAGIC;
-    fn poisoned(&self) -> bool {
-        self.poisoned
-    }
-    fn poison(&mut self) {
-        self.poisoned = true;
-    }
-}
-
-/// The byte layout a configuration needs.
-fn layout(config: &McConfig) -> Result<Layout, tapsim_status> {
-    Layout::new::<Handle>(Mc::storage_size(config).map_err(from_error)?)
-}
-
-/// The kernel's error as a status.
-fn kernel<T>(result: Result<T, tapsim_kernel::Error>) -> Result<T, tapsim_status> {
-    result.map_err(from_error)
 }
 
 /// The default configuration: the paper's bed (3456 spheres of diameter d = 1 in a 12 × 12 box,
@@ -91,11 +51,7 @@ pub unsafe extern "C" fn tapsim_mc_storage_size(
 ) -> tapsim_status {
     ffi_boundary!({
         // SAFETY: the function's contract.
-        let config = unsafe { ptr::config(config) }?.to_kernel()?;
-        // SAFETY: the function's contract.
-        let out = unsafe { ptr::output(size, &Region::NONE) }?;
-        out.write(layout(&config)?.total);
-        Ok(())
+        unsafe { engine::storage_size::<Mc<'static>>(config, size) }
     })
 }
 
@@ -117,14 +73,7 @@ pub unsafe extern "C" fn tapsim_mc_config_field(
 ) -> tapsim_status {
     ffi_boundary!({
         // SAFETY: the function's contract.
-        let config = unsafe { ptr::config(config) }?.to_kernel()?;
-        // SAFETY: the function's contract.
-        let out = unsafe { ptr::output(field, &Region::NONE) }?;
-        out.write(match Mc::storage_size(&config) {
-            Err(tapsim_kernel::Error::InvalidConfig(f)) => types::field(f),
-            _ => TAPSIM_FIELD_NONE,
-        });
-        Ok(())
+        unsafe { engine::config_field::<Mc<'static>>(config, field) }
     })
 }
 
@@ -162,24 +111,7 @@ pub unsafe extern "C" fn tapsim_mc_init(
 ) -> tapsim_status {
     ffi_boundary!({
         // SAFETY: the function's contract.
-        let config = unsafe { ptr::config(config) }?.to_kernel()?;
-        let layout = layout(&config)?;
-        let region = ptr::buffer_region(buffer, len, &layout)?;
-        // SAFETY: the function's contract.
-        let out = unsafe { ptr::output(sim, &region) }?;
-        // SAFETY: the function's contract.
-        let carved = unsafe { ptr::carve(buffer, len, &layout) }?;
-        let mc = kernel(Mc::new(&config, carved.storage))?;
-        let handle = Handle {
-            magic: HANDLE_MAGIC,
-            poisoned: false,
-            owned: false,
-            region: carved.region,
-            offset: carved.offset,
-            mc,
-        };
-        out.write(ptr::install(carved.handle, handle));
-        Ok(())
+        unsafe { engine::init::<Mc<'static>>(buffer, len, config, sim) }
     })
 }
 
@@ -201,43 +133,7 @@ pub unsafe extern "C" fn tapsim_mc_create(
 ) -> tapsim_status {
     ffi_boundary!({
         // SAFETY: the function's contract.
-        let config = unsafe { ptr::config(config) }?.to_kernel()?;
-        // SAFETY: the function's contract.
-        let out = unsafe { ptr::output(sim, &Region::NONE) }?;
-        let layout = layout(&config)?;
-        let buffer = ptr::allocate(&layout);
-        // SAFETY: `buffer` is NULL or fresh memory of `layout.total` bytes, owned by the handle.
-        let carved = match unsafe { ptr::carve(buffer, layout.total, &layout) } {
-            Ok(carved) => carved,
-            Err(status) => {
-                let status = if buffer.is_null() {
-                    TAPSIM_ERR_OUT_OF_MEMORY
-                } else {
-                    status
-                };
-                // SAFETY: from `allocate` above, never handed out.
-                unsafe { ptr::free(buffer, layout.total) };
-                return Err(status);
-            }
-        };
-        let mc = match Mc::new(&config, carved.storage) {
-            Ok(mc) => mc,
-            Err(error) => {
-                // SAFETY: as above.
-                unsafe { ptr::free(buffer, layout.total) };
-                return Err(from_error(error));
-            }
-        };
-        let handle = Handle {
-            magic: HANDLE_MAGIC,
-            poisoned: false,
-            owned: true,
-            region: carved.region,
-            offset: carved.offset,
-            mc,
-        };
-        out.write(ptr::install(carved.handle, handle));
-        Ok(())
+        unsafe { engine::create::<Mc<'static>>(config, sim) }
     })
 }
 
@@ -256,19 +152,8 @@ pub unsafe extern "C" fn tapsim_mc_create(
 #[no_mangle]
 pub unsafe extern "C" fn tapsim_mc_destroy(sim: *mut tapsim_mc) -> tapsim_status {
     ffi_boundary!({
-        if sim.is_null() {
-            return Ok(());
-        }
         // SAFETY: the function's contract.
-        let handle = unsafe { ptr::live_handle::<Handle>(sim) }?;
-        if !handle.owned {
-            return Err(TAPSIM_ERR_NOT_OWNED);
-        }
-        let (offset, bytes) = (handle.offset, handle.region.bytes());
-        handle.magic = 0;
-        // SAFETY: an owned handle sits `offset` bytes into memory from `allocate` of `bytes` bytes.
-        unsafe { ptr::free_handle(sim, offset, bytes) };
-        Ok(())
+        unsafe { engine::destroy::<Mc<'static>>(sim) }
     })
 }
 
@@ -288,9 +173,9 @@ pub unsafe extern "C" fn tapsim_mc_begin_pour(
     sim: *mut tapsim_mc,
     progress: *mut tapsim_mc_progress,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.mc.begin_pour())) }
+        unsafe { engine::reporting(h, progress, |sim| sim.begin_pour()) }
     })
 }
 
@@ -301,6 +186,7 @@ pub unsafe extern "C" fn tapsim_mc_begin_pour(
 /// # Errors
 /// `TAPSIM_ERR_UNKNOWN_ENUM` (kind), `TAPSIM_ERR_INVALID_ARGUMENT` (γ ≤ 0, λ ≤ 1, NaN or infinite),
 /// `TAPSIM_ERR_BUSY`, `TAPSIM_ERR_EMPTY` (nothing poured or imported yet),
+/// `TAPSIM_ERR_OUTSIDE_BOX` (the tapped bed would pass the ceiling, or the height limit of 2²⁰ d),
 /// `TAPSIM_ERR_GRID_TOO_LOW` (raise `grid_height`); handle errors as `tapsim_mc_begin_pour`.
 ///
 /// # Safety
@@ -312,10 +198,10 @@ pub unsafe extern "C" fn tapsim_mc_begin_tap(
     amount: f64,
     progress: *mut tapsim_mc_progress,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         let tap = types::tap(kind, amount)?;
         // SAFETY: the function's contract.
-        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.mc.begin_tap(tap))) }
+        unsafe { engine::reporting(h, progress, |sim| sim.begin_tap(tap)) }
     })
 }
 
@@ -334,9 +220,9 @@ pub unsafe extern "C" fn tapsim_mc_begin_settle(
     sim: *mut tapsim_mc,
     progress: *mut tapsim_mc_progress,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.mc.begin_settle())) }
+        unsafe { engine::reporting(h, progress, |sim| sim.begin_settle()) }
     })
 }
 
@@ -358,16 +244,9 @@ pub unsafe extern "C" fn tapsim_mc_advance(
     budget: u64,
     progress: *mut tapsim_mc_progress,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
-        if budget == 0 {
-            return Err(TAPSIM_ERR_INVALID_ARGUMENT);
-        }
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        unsafe {
-            ptr::run_reporting(progress, handle.region, || {
-                kernel(handle.mc.advance(budget))
-            })
-        }
+        unsafe { engine::advance(h, budget, progress) }
     })
 }
 
@@ -381,10 +260,7 @@ pub unsafe extern "C" fn tapsim_mc_advance(
 /// `sim` is NULL or a live handle used by no other thread.
 #[no_mangle]
 pub unsafe extern "C" fn tapsim_mc_cancel(sim: *mut tapsim_mc) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
-        handle.mc.cancel();
-        Ok(())
-    })
+    ffi_boundary!(sim = sim, |h| { engine::cancel(h) })
 }
 
 /// Pours and settles, blocking until done (the paper's bed: about 1.5 s). `progress` (may be NULL)
@@ -400,9 +276,9 @@ pub unsafe extern "C" fn tapsim_mc_pour(
     sim: *mut tapsim_mc,
     progress: *mut tapsim_mc_progress,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.mc.pour())) }
+        unsafe { engine::reporting(h, progress, |sim| sim.pour()) }
     })
 }
 
@@ -421,10 +297,10 @@ pub unsafe extern "C" fn tapsim_mc_tap(
     amount: f64,
     progress: *mut tapsim_mc_progress,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         let tap = types::tap(kind, amount)?;
         // SAFETY: the function's contract.
-        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.mc.tap(tap))) }
+        unsafe { engine::reporting(h, progress, |sim| sim.tap(tap)) }
     })
 }
 
@@ -441,9 +317,9 @@ pub unsafe extern "C" fn tapsim_mc_settle(
     sim: *mut tapsim_mc,
     progress: *mut tapsim_mc_progress,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        unsafe { ptr::run_reporting(progress, handle.region, || kernel(handle.mc.settle())) }
+        unsafe { engine::reporting(h, progress, |sim| sim.settle()) }
     })
 }
 
@@ -460,11 +336,9 @@ pub unsafe extern "C" fn tapsim_mc_measure(
     sim: *mut tapsim_mc,
     measures: *mut tapsim_mc_measures,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::output(measures, &handle.region) }?;
-        out.write(kernel(handle.mc.measure())?.into());
-        Ok(())
+        unsafe { engine::measure(h, measures) }
     })
 }
 
@@ -482,11 +356,9 @@ pub unsafe extern "C" fn tapsim_mc_profile_len(
     bin: f64,
     len: *mut usize,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::output(len, &handle.region) }?;
-        out.write(kernel(handle.mc.profile_len(bin))?);
-        Ok(())
+        unsafe { engine::profile_len(h, bin, len) }
     })
 }
 
@@ -510,13 +382,9 @@ pub unsafe extern "C" fn tapsim_mc_profile(
     len: usize,
     written: *mut usize,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        let written = unsafe { ptr::output(written, &handle.region) }?;
-        // SAFETY: the function's contract.
-        let out = unsafe { ptr::output_slice(out, len, &handle.region) }?;
-        written.write(kernel(handle.mc.profile(bin, out))?);
-        Ok(())
+        unsafe { engine::profile(h, bin, out, len, written) }
     })
 }
 
@@ -543,7 +411,7 @@ pub unsafe extern "C" fn tapsim_mc_positions(
         let written = unsafe { ptr::output(written, &handle.region) }?;
         // SAFETY: the function's contract.
         let out = unsafe { ptr::output_slice(out, len, &handle.region) }?;
-        let positions = handle.mc.positions().as_flattened();
+        let positions = handle.sim.positions().as_flattened();
         let out = out
             .get_mut(..positions.len())
             .ok_or(TAPSIM_ERR_BUFFER_TOO_SMALL)?;
@@ -555,7 +423,8 @@ pub unsafe extern "C" fn tapsim_mc_positions(
 
 /// Replaces the bed with `len / 3` centers read from `positions` (x0, y0, z0, x1, … in d; `len`
 /// counts doubles and must be exactly 3 N). Each center needs 0 ≤ x < box_x, 0 ≤ z < box_z,
-/// y ≥ 0.5, and no two spheres may overlap. Nothing changes on error.
+/// 0.5 ≤ y ≤ ceiling − 0.5 and y ≤ 1048576 (2²⁰ d, the height limit of every center: an open
+/// top's implicit ceiling), and no two spheres may overlap. Nothing changes on error.
 ///
 /// # Errors
 /// `TAPSIM_ERR_WRONG_LENGTH`, `TAPSIM_ERR_NOT_FINITE`, `TAPSIM_ERR_OUTSIDE_BOX`,
@@ -577,7 +446,7 @@ pub unsafe extern "C" fn tapsim_mc_set_positions(
         if !rest.is_empty() {
             return Err(TAPSIM_ERR_WRONG_LENGTH);
         }
-        kernel(handle.mc.set_positions(centers))
+        kernel(handle.sim.set_positions(centers))
     })
 }
 
@@ -597,7 +466,7 @@ pub unsafe extern "C" fn tapsim_mc_get_info(
     ffi_boundary!(sim = sim, |handle| {
         // SAFETY: the function's contract.
         let out = unsafe { ptr::output(info, &handle.region) }?;
-        let mc = &handle.mc;
+        let mc = &handle.sim;
         out.write(tapsim_mc_info {
             box_x: mc.world().lx,
             box_z: mc.world().lz,
@@ -626,11 +495,9 @@ pub unsafe extern "C" fn tapsim_mc_get_config(
     sim: *mut tapsim_mc,
     config: *mut tapsim_mc_config,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::output(config, &handle.region) }?;
-        out.write(tapsim_mc_config::from_kernel(handle.mc.config()));
-        Ok(())
+        unsafe { engine::get_config(h, config) }
     })
 }
 
@@ -652,11 +519,9 @@ pub unsafe extern "C" fn tapsim_mc_state_hash(
     sim: *mut tapsim_mc,
     hash: *mut u64,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::output(hash, &handle.region) }?;
-        out.write(handle.mc.state_hash());
-        Ok(())
+        unsafe { engine::state_hash(h, hash) }
     })
 }
 
@@ -673,11 +538,9 @@ pub unsafe extern "C" fn tapsim_mc_snapshot_size(
     sim: *mut tapsim_mc,
     size: *mut usize,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        let out = unsafe { ptr::output(size, &handle.region) }?;
-        out.write(handle.mc.snapshot_size());
-        Ok(())
+        unsafe { engine::snapshot_size(h, size) }
     })
 }
 
@@ -697,11 +560,7 @@ pub unsafe extern "C" fn tapsim_mc_snapshot_max_size(
 ) -> tapsim_status {
     ffi_boundary!({
         // SAFETY: the function's contract.
-        let config = unsafe { ptr::config(config) }?.to_kernel()?;
-        // SAFETY: the function's contract.
-        let out = unsafe { ptr::output(size, &Region::NONE) }?;
-        out.write(kernel(Mc::max_snapshot_size(&config))?);
-        Ok(())
+        unsafe { engine::snapshot_max_size::<Mc<'static>>(config, size) }
     })
 }
 
@@ -727,13 +586,9 @@ pub unsafe extern "C" fn tapsim_mc_snapshot_write(
     len: usize,
     written: *mut usize,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        let written = unsafe { ptr::output(written, &handle.region) }?;
-        // SAFETY: the function's contract.
-        let out = unsafe { ptr::output_slice(out, len, &handle.region) }?;
-        written.write(kernel(handle.mc.write_snapshot(out))?);
-        Ok(())
+        unsafe { engine::snapshot_write(h, out, len, written) }
     })
 }
 
@@ -759,10 +614,9 @@ pub unsafe extern "C" fn tapsim_mc_snapshot_read(
     bytes: *const u8,
     len: usize,
 ) -> tapsim_status {
-    ffi_boundary!(sim = sim, |handle| {
+    ffi_boundary!(sim = sim, |h| {
         // SAFETY: the function's contract.
-        let bytes = unsafe { ptr::input_slice(bytes, len, &handle.region) }?;
-        kernel(handle.mc.read_snapshot(bytes))
+        unsafe { engine::snapshot_read(h, bytes, len) }
     })
 }
 
@@ -783,7 +637,7 @@ mod tests {
     /// An exported-style body that panics, standing in for a bug in the kernel.
     unsafe fn buggy_call(sim: *mut tapsim_mc) -> tapsim_status {
         ffi_boundary!(sim = sim, |handle| {
-            if !handle.poisoned {
+            if handle.sim.config().particles > 0 {
                 panic!("a bug");
             }
             Ok(())
