@@ -50,6 +50,13 @@ extern "C" {
 #endif
 
 /**
+ * Items of each task a DMD step hands to the host's task system: each time step is three tasks
+ * (the first half kick and drift, the contacts, the gather and second half kick) of this many
+ * items, particle ranges fixed by the kernel whatever the number of workers.
+ */
+#define TAPSIM_DMD_PARTS 64
+
+/**
  * Which per-sphere vectors `tapsim_dmd_get_vectors` copies: centers, in m.
  */
 #define TAPSIM_DMD_POSITIONS 0
@@ -651,6 +658,32 @@ typedef struct tapsim_dmd_progress {
  * untouched.
  */
 typedef int32_t (*tapsim_dmd_floor_callback)(void *user, uint64_t step, double *y, double *ydot);
+
+/**
+ * The function a host calls to run items `begin .. end` of a task (0 ≤ begin ≤ end ≤ the task's
+ * item count), passing back the `task_context` it was given with the task. Ranges given to
+ * calls that run at the same time must not overlap; together the calls must cover every item
+ * before the finish callback returns. Running an item a second time does nothing.
+ */
+typedef void (*tapsim_task_fn)(uint32_t begin, uint32_t end, void *task_context);
+
+/**
+ * The host's enqueue callback: start running `task` over `items` items (on its threads, in
+ * ranges of at least `min_range` items where it can), and return a handle that the finish
+ * callback will get, or NULL if it already ran every item before returning (the finish callback
+ * is then not called). `user` is the pointer given to `tapsim_dmd_set_tasks`, untouched.
+ */
+typedef void *(*tapsim_enqueue_fn)(tapsim_task_fn task,
+                                   uint32_t items,
+                                   uint32_t min_range,
+                                   void *task_context,
+                                   void *user);
+
+/**
+ * The host's finish callback: return once every item of the task behind `handle` (returned by
+ * the enqueue callback) has run. `user` as for the enqueue callback.
+ */
+typedef void (*tapsim_finish_fn)(void *handle, void *user);
 
 /**
  * Measures of a DMD bed, in SI units: heights and slab bounds in m, energies in J.
@@ -1619,6 +1652,40 @@ tapsim_status tapsim_dmd_advance_path_callback(struct tapsim_dmd *sim,
 tapsim_status tapsim_dmd_advance(struct tapsim_dmd *sim,
                                  uint64_t budget,
                                  struct tapsim_dmd_progress *progress);
+
+/**
+ * Runs the time steps of `sim` on the host's task system (as Box2D v3's `enqueueTask` /
+ * `finishTask`): each step hands three tasks of `TAPSIM_DMD_PARTS` items to
+ * `enqueue(task, items, min_range, task_context, user)`, which starts `task(begin, end,
+ * task_context)` on disjoint ranges covering `0 .. items` (on any threads, ranges of at least
+ * `min_range` = ⌈items / workers⌉ items where it can) and returns a handle, or NULL if it ran
+ * them all before returning; `finish(handle, user)` then returns once they have all run. The
+ * results are bit-identical to the serial steps for any task system and any `workers` (the
+ * number of threads the host runs tasks on, 1 ..= 1024, which only sets `min_range`). The tasks
+ * of one step run one after the other: `enqueue` is called again only after `finish` returned.
+ * Every call that steps the simulation uses them (`tapsim_dmd_advance`, `_pour`, `_tap`, both
+ * `_advance_path_*`; `tapsim_dmd_set_state` and the pour's placement run on the calling thread).
+ * `enqueue` NULL (with `finish` NULL, `workers` ignored) goes back to the calling thread only.
+ *
+ * A task system that returns from `finish` with an item not run gets the step refused with
+ * `TAPSIM_ERR_INVALID_ARGUMENT`, the simulation exactly as before that step.
+ *
+ * # Errors
+ * `TAPSIM_ERR_NULL` (`finish` NULL with `enqueue` set), `TAPSIM_ERR_INVALID_ARGUMENT`
+ * (`workers` outside 1 ..= 1024 with `enqueue` set); handle errors as `tapsim_dmd_begin_pour`.
+ * Nothing changes on error.
+ *
+ * # Safety
+ * `sim` as in `tapsim_dmd_begin_pour`. `enqueue` and `finish` are NULL or functions that do what
+ * is said above and return normally; ranges run at the same time never overlap, and nothing
+ * calls `task` for a task after its `finish` returned. A call on `sim` from a callback or a task
+ * thread while a step runs is refused with `TAPSIM_ERR_REENTRANT`.
+ */
+tapsim_status tapsim_dmd_set_tasks(struct tapsim_dmd *sim,
+                                   tapsim_enqueue_fn enqueue,
+                                   tapsim_finish_fn finish,
+                                   void *user,
+                                   uint32_t workers);
 
 /**
  * Stops the operation in progress (outcome `TAPSIM_OUTCOME_CAPPED`); the bed stays as it is, the

@@ -571,3 +571,34 @@ fn dmd_path_table_and_callback_equal_the_builtin_tap() {
         "a path is not a tap"
     );
 }
+
+/// examples_c/dmd_threads.c: one DMD bed whose steps run on a pthreads task system handed over
+/// with `tapsim_dmd_set_tasks` gives the serial run's state hash on 1, 2, 3 and 4 workers, after
+/// a pour with contacts and part of a tap; every step's three tasks reached the host.
+#[test]
+fn dmd_threads_give_the_serial_hash_on_one_to_four_workers() {
+    let exe = compile("dmd_threads", false, &[]);
+    let out = run(&exe, &["200", "20000", "1500"]);
+    let serial = only_line(&out, "serial");
+    let hash = field(serial, "hash");
+    assert!(
+        field(serial, "contacts").parse::<u32>().unwrap() > 0,
+        "{out}"
+    );
+    let workers = lines_starting(&out, "workers");
+    assert_eq!(workers.len(), 4, "{out}");
+    for (k, line) in workers.iter().enumerate() {
+        assert_eq!(field(line, "workers"), (k + 1).to_string(), "{out}");
+        assert_eq!(field(line, "hash"), hash, "{out}");
+        assert_eq!(
+            field(line, "enqueued"),
+            field(workers[0], "enqueued"),
+            "{out}"
+        );
+        assert!(
+            field(line, "enqueued").parse::<u64>().unwrap() >= 3 * 1500,
+            "{out}"
+        );
+    }
+    assert_eq!(only_line(&out, "done"), "done same 1");
+}

@@ -177,3 +177,102 @@ fn a_part_left_unrun_refuses_the_step() {
     twin.advance(200).expect("steps");
     assert_eq!(sim.state_hash(), twin.state_hash());
 }
+
+/// The C ABI's `tapsim_dmd_set_tasks`: bad arguments refused; a host that runs every item
+/// inline gives the serial bits; one that leaves an item unrun gets the step refused with
+/// `TAPSIM_ERR_INVALID_ARGUMENT`, the state hash unchanged.
+mod c_abi {
+    use std::ffi::c_void;
+    use std::ptr::null_mut;
+    use std::sync::atomic::{AtomicU32, Ordering};
+    use tapsim::dmd::*;
+    use tapsim::*;
+
+    /// Runs items 0 .. items − skip (`user` points at skip) on the calling thread.
+    unsafe extern "C" fn inline(
+        task: tapsim_task_fn,
+        items: u32,
+        _min_range: u32,
+        context: *mut c_void,
+        user: *mut c_void,
+    ) -> *mut c_void {
+        let skip = unsafe { &*(user as *const AtomicU32) }.load(Ordering::Relaxed);
+        let task = task.expect("task");
+        // In two ranges, the second first.
+        let mid = items / 2;
+        unsafe {
+            task(mid, items - skip, context);
+            task(0, mid, context);
+        }
+        null_mut()
+    }
+
+    unsafe extern "C" fn finish(_: *mut c_void, _: *mut c_void) {}
+
+    fn sim(skip: &AtomicU32) -> *mut tapsim_dmd {
+        let mut config = tapsim_dmd_config_default();
+        config.particles = 60;
+        config.box_x = 4.0;
+        config.box_z = 4.0;
+        config.max_pour_steps = 2000;
+        let mut sim = null_mut();
+        unsafe {
+            assert_eq!(tapsim_dmd_create(&config, &mut sim), TAPSIM_OK);
+            let user = skip as *const AtomicU32 as *mut c_void;
+            assert_eq!(
+                tapsim_dmd_set_tasks(sim, Some(inline), Some(finish), user, 2),
+                TAPSIM_OK
+            );
+        }
+        sim
+    }
+
+    fn hash(sim: *mut tapsim_dmd) -> u64 {
+        let mut h = 0;
+        assert_eq!(unsafe { tapsim_dmd_state_hash(sim, &mut h) }, TAPSIM_OK);
+        h
+    }
+
+    #[test]
+    fn set_tasks_runs_the_steps_on_the_host_or_refuses_them() {
+        let skip = AtomicU32::new(0);
+        let on_host = sim(&skip);
+        let none = AtomicU32::new(0);
+        let serial = sim(&none);
+        unsafe {
+            // Back to the calling thread; bad arguments change nothing.
+            assert_eq!(
+                tapsim_dmd_set_tasks(serial, None, None, null_mut(), 0),
+                TAPSIM_OK
+            );
+            assert_eq!(
+                tapsim_dmd_set_tasks(on_host, Some(inline), None, null_mut(), 2),
+                TAPSIM_ERR_NULL
+            );
+            assert_eq!(
+                tapsim_dmd_set_tasks(on_host, Some(inline), Some(finish), null_mut(), 0),
+                TAPSIM_ERR_INVALID_ARGUMENT
+            );
+            for s in [on_host, serial] {
+                assert_eq!(tapsim_dmd_pour(s, null_mut()), TAPSIM_OK);
+                assert_eq!(tapsim_dmd_begin_tap(s, null_mut()), TAPSIM_OK);
+                assert_eq!(tapsim_dmd_advance(s, 300, null_mut()), TAPSIM_OK);
+            }
+            assert_eq!(hash(on_host), hash(serial));
+            let before = hash(on_host);
+            skip.store(1, Ordering::Relaxed);
+            assert_eq!(
+                tapsim_dmd_advance(on_host, 10, null_mut()),
+                TAPSIM_ERR_INVALID_ARGUMENT
+            );
+            assert_eq!(hash(on_host), before);
+            skip.store(0, Ordering::Relaxed);
+            for s in [on_host, serial] {
+                assert_eq!(tapsim_dmd_advance(s, 10, null_mut()), TAPSIM_OK);
+            }
+            assert_eq!(hash(on_host), hash(serial));
+            assert_eq!(tapsim_dmd_destroy(on_host), TAPSIM_OK);
+            assert_eq!(tapsim_dmd_destroy(serial), TAPSIM_OK);
+        }
+    }
+}

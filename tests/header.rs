@@ -126,7 +126,12 @@ fn exported_bodies(dir: &Path) -> Vec<(String, String)> {
         }
         let text = std::fs::read_to_string(&path).expect("read source");
         let mut rest = text.as_str();
-        while let Some(at) = rest.find("extern \"C\" fn ") {
+        // Exported: `#[no_mangle]` (a callback tapsim hands to the host, such as the DMD task
+        // function, is not exported and is called only through the pointer it was given).
+        while let Some(at) = rest
+            .find("#[no_mangle]")
+            .and_then(|m| rest[m..].find("extern \"C\" fn ").map(|f| m + f))
+        {
             let after = &rest[at + "extern \"C\" fn ".len()..];
             let name: String = after
                 .chars()

@@ -12,6 +12,7 @@ use tapsim_kernel::dmd::{Dmd, DmdConfig, FloorDrive, FloorTable, HalfSine};
 use crate::engine::{self, kernel};
 use crate::ptr;
 use crate::status::*;
+use crate::tasks::{tapsim_enqueue_fn, tapsim_finish_fn, Host, Tasks};
 use crate::types::{self, tapsim_dmd_config, tapsim_dmd_measures, tapsim_dmd_progress};
 
 /// A soft-sphere DMD simulation (opaque). Made by `tapsim_dmd_init` in caller memory or by
@@ -414,7 +415,12 @@ pub unsafe extern "C" fn tapsim_dmd_advance_path_table(
         if !read.iter().all(|&[y, v]| limits.floor(y, v)) {
             return Err(TAPSIM_ERR_OUT_OF_RANGE);
         }
-        let p = kernel(handle.sim.advance_path(budget, &mut FloorTable(table)))?;
+        let mut host = Host(handle.tasks);
+        let p = kernel(
+            handle
+                .sim
+                .advance_path_on(budget, &mut FloorTable(table), &mut host),
+        )?;
         ptr::write_optional(out, p.into());
         Ok(())
     })
@@ -475,13 +481,17 @@ pub unsafe extern "C" fn tapsim_dmd_advance_path_callback(
             user,
             refused: false,
         };
-        let p = handle.sim.advance_path(budget, &mut drive).map_err(|e| {
-            if drive.refused {
-                TAPSIM_ERR_CALLBACK
-            } else {
-                from_error(e)
-            }
-        })?;
+        let mut host = Host(handle.tasks);
+        let p = handle
+            .sim
+            .advance_path_on(budget, &mut drive, &mut host)
+            .map_err(|e| {
+                if drive.refused {
+                    TAPSIM_ERR_CALLBACK
+                } else {
+                    from_error(e)
+                }
+            })?;
         ptr::write_optional(out, p.into());
         Ok(())
     })
@@ -536,6 +546,64 @@ pub unsafe extern "C" fn tapsim_dmd_advance(
     })
 }
 
+/// Items of each task a DMD step hands to the host's task system: each time step is three tasks
+/// (the first half kick and drift, the contacts, the gather and second half kick) of this many
+/// items, particle ranges fixed by the kernel whatever the number of workers.
+pub const TAPSIM_DMD_PARTS: u32 = 64;
+const _: () = assert!(TAPSIM_DMD_PARTS as usize == tapsim_kernel::dmd::PARTS);
+
+/// Runs the time steps of `sim` on the host's task system (as Box2D v3's `enqueueTask` /
+/// `finishTask`): each step hands three tasks of `TAPSIM_DMD_PARTS` items to
+/// `enqueue(task, items, min_range, task_context, user)`, which starts `task(begin, end,
+/// task_context)` on disjoint ranges covering `0 .. items` (on any threads, ranges of at least
+/// `min_range` = ⌈items / workers⌉ items where it can) and returns a handle, or NULL if it ran
+/// them all before returning; `finish(handle, user)` then returns once they have all run. The
+/// results are bit-identical to the serial steps for any task system and any `workers` (the
+/// number of threads the host runs tasks on, 1 ..= 1024, which only sets `min_range`). The tasks
+/// of one step run one after the other: `enqueue` is called again only after `finish` returned.
+/// Every call that steps the simulation uses them (`tapsim_dmd_advance`, `_pour`, `_tap`, both
+/// `_advance_path_*`; `tapsim_dmd_set_state` and the pour's placement run on the calling thread).
+/// `enqueue` NULL (with `finish` NULL, `workers` ignored) goes back to the calling thread only.
+///
+/// A task system that returns from `finish` with an item not run gets the step refused with
+/// `TAPSIM_ERR_INVALID_ARGUMENT`, the simulation exactly as before that step.
+///
+/// # Errors
+/// `TAPSIM_ERR_NULL` (`finish` NULL with `enqueue` set), `TAPSIM_ERR_INVALID_ARGUMENT`
+/// (`workers` outside 1 ..= 1024 with `enqueue` set); handle errors as `tapsim_dmd_begin_pour`.
+/// Nothing changes on error.
+///
+/// # Safety
+/// `sim` as in `tapsim_dmd_begin_pour`. `enqueue` and `finish` are NULL or functions that do what
+/// is said above and return normally; ranges run at the same time never overlap, and nothing
+/// calls `task` for a task after its `finish` returned. A call on `sim` from a callback or a task
+/// thread while a step runs is refused with `TAPSIM_ERR_REENTRANT`.
+#[no_mangle]
+pub unsafe extern "C" fn tapsim_dmd_set_tasks(
+    sim: *mut tapsim_dmd,
+    enqueue: tapsim_enqueue_fn,
+    finish: tapsim_finish_fn,
+    user: *mut c_void,
+    workers: u32,
+) -> tapsim_status {
+    ffi_boundary!(dmd = sim, |h| {
+        h.tasks = match (enqueue, finish) {
+            (None, _) => Tasks::NONE,
+            (Some(_), None) => return Err(TAPSIM_ERR_NULL),
+            (Some(_), Some(_)) if !(1..=1024).contains(&workers) => {
+                return Err(TAPSIM_ERR_INVALID_ARGUMENT)
+            }
+            (Some(_), Some(_)) => Tasks {
+                enqueue,
+                finish,
+                user,
+                workers,
+            },
+        };
+        Ok(())
+    })
+}
+
 /// Stops the operation in progress (outcome `TAPSIM_OUTCOME_CAPPED`); the bed stays as it is, the
 /// floor where it is, at rest. Does nothing when idle.
 ///
@@ -564,7 +632,14 @@ pub unsafe extern "C" fn tapsim_dmd_pour(
 ) -> tapsim_status {
     ffi_boundary!(dmd = sim, |h| {
         // SAFETY: the function's contract.
-        unsafe { engine::reporting(h, progress, |sim| sim.pour()) }
+        let tasks = h.tasks;
+        // SAFETY: the function's contract.
+        unsafe {
+            engine::reporting(h, progress, |sim| {
+                sim.begin_pour()?;
+                engine::dmd_finish(sim, &tasks)
+            })
+        }
     })
 }
 
@@ -583,7 +658,14 @@ pub unsafe extern "C" fn tapsim_dmd_tap(
 ) -> tapsim_status {
     ffi_boundary!(dmd = sim, |h| {
         // SAFETY: the function's contract.
-        unsafe { engine::reporting(h, progress, |sim| sim.tap()) }
+        let tasks = h.tasks;
+        // SAFETY: the function's contract.
+        unsafe {
+            engine::reporting(h, progress, |sim| {
+                sim.begin_tap()?;
+                engine::dmd_finish(sim, &tasks)
+            })
+        }
     })
 }
 

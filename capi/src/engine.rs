@@ -18,6 +18,7 @@ use crate::dmd::tapsim_dmd;
 use crate::mc::tapsim_mc;
 use crate::ptr::{self, Body, ConfigKind, Handle, Kind, Layout, Region};
 use crate::status::*;
+use crate::tasks::{Host, Tasks};
 use crate::types::{
     tapsim_dmd_config, tapsim_dmd_measures, tapsim_dmd_progress, tapsim_mc_config,
     tapsim_mc_measures, tapsim_mc_progress, TAPSIM_FIELD_NONE,
@@ -50,8 +51,8 @@ pub(crate) trait Engine: Kind {
     fn create(config: &Self::Config, storage: Storage<'static>) -> Result<Self, Error>;
     /// The largest snapshot of `config`.
     fn max_snapshot_size(config: &Self::Config) -> Result<usize, Error>;
-    /// Advances the operation in progress by at most `budget` (> 0) units.
-    fn advance(&mut self, budget: u64) -> Result<Self::Progress, Error>;
+    /// Advances the operation in progress by at most `budget` (> 0) units, on `tasks` (DMD).
+    fn advance(&mut self, budget: u64, tasks: &Tasks) -> Result<Self::Progress, Error>;
     /// Stops the operation in progress.
     fn cancel(&mut self);
     /// Measures the bed.
@@ -103,9 +104,6 @@ macro_rules! engine_methods {
         fn read_snapshot(&mut self, bytes: &[u8]) -> Result<(), Error> {
             <$sim>::read_snapshot(self, bytes)
         }
-        fn advance(&mut self, budget: u64) -> Result<Self::Progress, Error> {
-            <$sim>::advance(self, budget).map(Into::into)
-        }
     };
 }
 
@@ -127,6 +125,9 @@ impl Engine for Mc<'static> {
     }
     fn measure(&mut self) -> Result<tapsim_mc_measures, Error> {
         Mc::measure(self).map(Into::into)
+    }
+    fn advance(&mut self, budget: u64, _: &Tasks) -> Result<tapsim_mc_progress, Error> {
+        Mc::advance(self, budget).map(Into::into)
     }
     engine_methods!(Mc<'static>, McConfig);
 }
@@ -150,7 +151,39 @@ impl Engine for Dmd<'static> {
     fn measure(&mut self) -> Result<tapsim_dmd_measures, Error> {
         Dmd::measure(self).map(|m| tapsim_dmd_measures::new(&m))
     }
+    fn advance(&mut self, budget: u64, tasks: &Tasks) -> Result<tapsim_dmd_progress, Error> {
+        dmd_advance(self, budget, tasks).map(Into::into)
+    }
     engine_methods!(Dmd<'static>, DmdConfig);
+}
+
+/// Advances a DMD simulation, its steps on the host's task system if one is set.
+pub(crate) fn dmd_advance(
+    sim: &mut Dmd<'static>,
+    budget: u64,
+    tasks: &Tasks,
+) -> Result<tapsim_kernel::dmd::Progress, Error> {
+    if tasks.set() {
+        sim.advance_on(budget, &mut Host(*tasks))
+    } else {
+        sim.advance(budget)
+    }
+}
+
+/// Runs a DMD simulation's operation in progress to its end (what the blocking pour and tap do
+/// after beginning it), its steps on `tasks`.
+pub(crate) fn dmd_finish(
+    sim: &mut Dmd<'static>,
+    tasks: &Tasks,
+) -> Result<tapsim_kernel::dmd::Progress, Error> {
+    let mut used = 0;
+    loop {
+        let p = dmd_advance(sim, u64::MAX, tasks)?;
+        used += p.used;
+        if p.done() {
+            return Ok(tapsim_kernel::dmd::Progress { used, ..p });
+        }
+    }
 }
 
 /// The kernel configuration behind a C configuration pointer.
@@ -339,7 +372,9 @@ pub(crate) unsafe fn advance<E: Engine>(
         return Err(TAPSIM_ERR_INVALID_ARGUMENT);
     }
     // SAFETY: the function's contract.
-    unsafe { reporting(h, progress, |sim| sim.advance(budget)) }
+    let tasks = h.tasks;
+    // SAFETY: the function's contract.
+    unsafe { reporting(h, progress, |sim| sim.advance(budget, &tasks)) }
 }
 
 /// The body of `tapsim_*_cancel`.

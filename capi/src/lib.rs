@@ -44,6 +44,7 @@ mod abort;
 mod boundary;
 mod engine;
 mod ptr;
+pub mod tasks;
 
 pub mod dmd;
 pub mod mc;
@@ -54,5 +55,6 @@ pub mod version;
 pub use dmd::tapsim_dmd;
 pub use mc::tapsim_mc;
 pub use status::*;
+pub use tasks::{tapsim_enqueue_fn, tapsim_finish_fn, tapsim_task_fn};
 pub use types::*;
 pub use version::*;

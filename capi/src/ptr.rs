@@ -57,6 +57,8 @@ pub(crate) struct Body<S> {
     pub(crate) region: Region,
     /// The kernel's simulation.
     pub(crate) sim: S,
+    /// The host's task system its steps run on (DMD; `tapsim_dmd_set_tasks`).
+    pub(crate) tasks: crate::tasks::Tasks,
 }
 
 impl<S: Kind> Handle<S> {
@@ -71,7 +73,11 @@ impl<S: Kind> Handle<S> {
                 address: 0,
                 offset,
             },
-            body: Body { region, sim },
+            body: Body {
+                region,
+                sim,
+                tasks: crate::tasks::Tasks::NONE,
+            },
         }
     }
 }
@@ -89,6 +95,39 @@ pub(crate) trait ConfigKind: Sized {
 // padding that can take.
 const _: () = assert!(align_of::<f64>() <= TAPSIM_STORAGE_ALIGN);
 const _: () = assert!(align_of::<u32>() <= TAPSIM_STORAGE_ALIGN);
+
+/// `value` as an opaque context pointer for a host callback to hand back (a DMD task's context).
+pub(crate) fn context<T>(value: &T) -> *mut c_void {
+    (value as *const T).cast_mut().cast()
+}
+
+/// The value behind a context pointer made by [`context`].
+///
+/// # Safety
+/// `p` was made by [`context`] from a `T` that is still alive, and is only read through.
+pub(crate) unsafe fn from_context<'a, T>(p: *mut c_void) -> &'a T {
+    // SAFETY: the caller's contract.
+    unsafe { &*p.cast::<T>() }
+}
+
+/// Elements `begin .. end` of the array at `start` (of `len` elements) as a slice, or `None` for a
+/// range outside it or empty.
+///
+/// # Safety
+/// `start` points at `len` live elements, and no other reference to elements `begin .. end` is
+/// used while the slice is.
+pub(crate) unsafe fn range_mut<'a, T>(
+    start: *mut T,
+    len: usize,
+    begin: usize,
+    end: usize,
+) -> Option<&'a mut [T]> {
+    if begin >= end || end > len {
+        return None;
+    }
+    // SAFETY: the caller's contract; `begin .. end` lies inside the array.
+    Some(unsafe { core::slice::from_raw_parts_mut(start.add(begin), end - begin) })
+}
 
 /// A byte range that caller buffers must not overlap (a simulation's storage), or none.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
