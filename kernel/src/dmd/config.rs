@@ -1,5 +1,6 @@
 //! DMD configuration: the paper preset of PHYSICS.md §2 (SI units), validation, derived values.
 
+use super::tasks::PARTS;
 use crate::error::{check, positive};
 use crate::grid::{GridDims, NeighbourGrid};
 use crate::measure::{self, MeasureConfig};
@@ -150,8 +151,8 @@ pub struct DmdConfig {
     /// step. Results do not depend on it (each particle's contacts are taken by ascending partner
     /// index). Default 0.1.
     pub skin: f64,
-    /// Neighbour-list entries per particle (partners of higher index within d + skin), 1..=1024,
-    /// and `particles · neighbour_capacity` < 2³². Default 32. A rebuild that needs more is refused with [`Error::Capacity`].
+    /// Neighbour-list entries per particle (partners of higher index within d + skin), 1..=1024.
+    /// Default 32. A rebuild that needs more is refused with [`Error::Capacity`].
     pub neighbour_capacity: u32,
     /// Height covered by the cell grid, in d; 0 = automatic (the pour's placement height plus
     /// 2 d). Particles above it still work (the top layer is open), only slower.
@@ -345,10 +346,8 @@ impl DmdConfig {
             self.skin.is_finite() && (0.0..=1.0).contains(&self.skin),
             F::Skin,
         )?;
-        // The list entries are numbered in a u32 (`particles · neighbour_capacity` < 2³²).
         check(
-            (1..=1024).contains(&self.neighbour_capacity)
-                && u64::from(self.particles) * u64::from(self.neighbour_capacity) < 1 << 32,
+            (1..=1024).contains(&self.neighbour_capacity),
             F::NeighbourCapacity,
         )?;
         check(
@@ -437,13 +436,13 @@ impl Derived {
             // torque sums, list reference positions), pair and floor histories, the pair
             // histories being written, column scratch.
             // The parallel step's scratch (v, ω, F, torque and floor contacts being written,
-            // the pair loads and one untouched load).
+            // the pair loads by slot and sorted by their partner's part).
             floats: 11 * 3 * n
                 + History::FLOATS * (2 * slots + n)
                 + self.columns
                 + 4 * 3 * n
                 + History::FLOATS * n
-                + 6 * (slots + 1),
+                + 2 * 6 * slots,
             // slot counts and starts, partners, floor flags; the starts and partners being
             // written; both grids; the placement cell list (heads, links); the neighbour list
             // (counts, entries).
@@ -458,12 +457,12 @@ impl Derived {
                 + n
                 + n
                 + n * self.neighbour_capacity
-                // The parallel step's scratch: counts and floor flags being written, each list
-                // entry's slot, the lists turned around (starts, entries).
+                // The parallel step's scratch: counts and floor flags being written, the
+                // sorted loads' partners and each part's ranges of them, each particle's part.
                 + 2 * n
-                + n * self.neighbour_capacity
-                + (n + 1)
-                + n * self.neighbour_capacity,
+                + slots
+                + PARTS * (PARTS + 1)
+                + n,
         }
     }
 }

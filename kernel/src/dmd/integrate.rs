@@ -83,12 +83,16 @@ pub(crate) struct Contacts<'a> {
     pub next_floor_on: &'a mut [u32],
     pub next_floor: &'a mut [[f64; 7]],
     /// Scratch: what each new pair contact does to its lower particle i, the force then the
-    /// torque (by new slot; the partner gets −force and +torque), and one last entry holding `[+0, +0, +0, −0, −0, −0]`: subtracting +0 and adding −0 change no bits, so a
-    /// list entry that does not touch is gathered as that entry, with no branch.
+    /// torque (by new slot; the partner gets −force and +torque).
     pub load: &'a mut [[f64; 6]],
-    /// Scratch: for each neighbour-list entry (particle i's `e`-th at `i · list capacity + e`),
-    /// the new slot of its contact, or the index of the `load` entry for no contact.
-    pub entry_slot: &'a mut [u32],
+    /// Scratch: the same loads sorted by the part of j, for j's gather: part p's contacts are
+    /// in its slot range, those with j in part q at `outbox_start[p (PARTS + 1) + q ..= + 1]`
+    /// from the range's start (in slot order, so by ascending i), with j in `outbox_target`.
+    pub outbox: &'a mut [[f64; 6]],
+    pub outbox_target: &'a mut [u32],
+    pub outbox_start: &'a mut [u32],
+    /// The part of each particle (fixed).
+    pub part_of: &'a mut [u32],
 }
 
 impl Contacts<'_> {
@@ -257,10 +261,6 @@ pub(crate) struct Neighbours<'a> {
     pub list: &'a mut [u32],
     /// Positions at the last build.
     pub reference: &'a mut [[f64; 3]],
-    /// The lists turned around: particle j's entries (`i · capacity + e` for j the `e`-th
-    /// partner of i < j) are `rev[rev_start[j] .. rev_start[j + 1]]`, by ascending i.
-    pub rev_start: &'a mut [u32],
-    pub rev: &'a mut [u32],
     /// Longest list at the last build.
     pub longest: usize,
     /// Whether the lists match the current bed (false after an import or a refused build).
@@ -323,36 +323,9 @@ impl Neighbours<'_> {
             longest = longest.max(k as usize);
         }
         self.longest = longest;
-        // The lists turned around, counted into rev_start[j + 1], then filled by ascending i
-        // with rev_start[j] as the cursor, then shifted back.
-        let (rev_start, rev) = (&mut *self.rev_start, &mut *self.rev);
-        rev_start.fill(0);
-        for (i, &k) in count.iter().enumerate() {
-            for &j in &list[i * cap..i * cap + k as usize] {
-                rev_start[j as usize + 1] += 1;
-            }
-        }
-        for j in 1..rev_start.len() {
-            rev_start[j] += rev_start[j - 1];
-        }
-        for (i, &k) in count.iter().enumerate() {
-            for (e, &j) in list[i * cap..i * cap + k as usize].iter().enumerate() {
-                let at = &mut rev_start[j as usize];
-                rev[*at as usize] = (i * cap + e) as u32;
-                *at += 1;
-            }
-        }
-        rev_start.copy_within(..rev_start.len() - 1, 1);
-        rev_start[0] = 0;
         self.reference.copy_from_slice(pos);
         self.valid = true;
         Ok(())
-    }
-
-    /// Particle j's entries in the other particles' lists, by ascending owner.
-    #[inline]
-    fn incoming(&self, j: usize) -> &[u32] {
-        &self.rev[self.rev_start[j] as usize..self.rev_start[j + 1] as usize]
     }
 
     /// Partners of higher index than `i` within d + skin at the last build, ascending.
@@ -416,10 +389,6 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 /// The history a contact starts from, in storage form.
 const FRESH: [f64; 7] = History::FRESH.store();
 
-/// The load gathered for a list entry that does not touch: subtracting +0 from the force and
-/// adding −0 to the torque leave every sum's bits as they are.
-const UNTOUCHED: [f64; 6] = [0.0, 0.0, 0.0, -0.0, -0.0, -0.0];
-
 /// Contacts gathered by the contact pass, evaluated together when the next particle's might not
 /// fit (or at the end of a part): the law's lanes and, per lane, particle i and partner j (the
 /// floor contacts, gathered after the part's pairs, use only i).
@@ -458,7 +427,9 @@ struct PairPart<'a> {
     partner: &'a mut [u32],
     history: &'a mut [[f64; 7]],
     load: &'a mut [[f64; 6]],
-    entry_slot: &'a mut [u32],
+    outbox: &'a mut [[f64; 6]],
+    outbox_target: &'a mut [u32],
+    outbox_start: &'a mut [u32],
     floor_on: &'a mut [u32],
     floor: &'a mut [[f64; 7]],
     floor_load: &'a mut [[f64; 6]],
@@ -584,8 +555,7 @@ struct PairShared<'a> {
     floor: &'a [[f64; 7]],
     capacity: usize,
     nb: &'a Neighbours<'a>,
-    /// Index of the [`UNTOUCHED`] load.
-    untouched: u32,
+    part_of: &'a [u32],
     at: Floor,
     slip_dt: f64,
 }
@@ -602,7 +572,6 @@ fn pair_part(sh: &PairShared<'_>, out: &mut PairPart<'_>, batch: &mut Batch) {
     let d2 = w.diameter * w.diameter;
     let (sure, band) = (d2 * (1.0 - 1e-9), d2 * 2e-9);
     let nb = sh.nb;
-    let ncap = nb.capacity;
     // The most pair contacts a particle can have (checked by `cover`).
     let per_particle = sh.capacity.min(BATCH);
     // The last slot (the slot arrays are never empty).
@@ -643,8 +612,7 @@ fn pair_part(sh: &PairShared<'_>, out: &mut PairPart<'_>, batch: &mut Batch) {
         out.start[i - first] = at as u32;
         let (mut from, mut k) = (0usize, 0usize);
         let mut len = batch.len;
-        let entries = &mut out.entry_slot[(i - first) * ncap..];
-        for (&j, entry) in nb.of(i).iter().zip(entries.iter_mut()) {
+        for &j in nb.of(i) {
             let s = separation(w, &pi, &sh.pos[j as usize]);
             let r2 = dot(&s, &s);
             // Touching iff r² < d²(1 + 10⁻⁹) and d − √r² > 0. Below d²(1 − 10⁻⁹) the second
@@ -684,11 +652,6 @@ fn pair_part(sh: &PairShared<'_>, out: &mut PairPart<'_>, batch: &mut Batch) {
             batch.r2[len] = r2;
             batch.i[len] = i as u32;
             batch.j[len] = j;
-            *entry = if touching {
-                (at + k) as u32
-            } else {
-                sh.untouched
-            };
             len += usize::from(touching);
             k += usize::from(touching);
         }
@@ -697,6 +660,24 @@ fn pair_part(sh: &PairShared<'_>, out: &mut PairPart<'_>, batch: &mut Batch) {
         at += k;
     }
     batch.flush(&scene, out);
+
+    // The loads again, sorted by the part of j (a counting sort, stable: by ascending i within
+    // each), for the gathers of those parts.
+    let used = at - first * sh.capacity;
+    let mut start = [0u32; PARTS + 1];
+    for &j in &out.partner[..used] {
+        start[sh.part_of[j as usize] as usize + 1] += 1;
+    }
+    for q in 0..PARTS {
+        start[q + 1] += start[q];
+    }
+    out.outbox_start.copy_from_slice(&start);
+    for (&j, load) in out.partner[..used].iter().zip(out.load[..used].iter()) {
+        let cursor = &mut start[sh.part_of[j as usize] as usize];
+        out.outbox[*cursor as usize] = *load;
+        out.outbox_target[*cursor as usize] = j;
+        *cursor += 1;
+    }
 
     // The floor: a sphere of infinite mass and radius below i, n = −ŷ; the slip and the normal
     // velocity as v_rel = ẏ_f ŷ − v_i − R ω_i × n gives them. Its load is added to i's sums
@@ -746,6 +727,7 @@ fn pair_part(sh: &PairShared<'_>, out: &mut PairPart<'_>, batch: &mut Batch) {
 
 /// A part's outputs in the gather: its particles' v, ω, F and torque at t_{n+1}.
 struct GatherPart<'a> {
+    part: usize,
     first: usize,
     vel: &'a mut [[f64; 3]],
     omega: &'a mut [[f64; 3]],
@@ -757,13 +739,16 @@ struct GatherPart<'a> {
 struct GatherShared<'a> {
     half: &'a [[f64; 6]],
     load: &'a [[f64; 6]],
-    entry_slot: &'a [u32],
+    outbox: &'a [[f64; 6]],
+    outbox_target: &'a [u32],
+    outbox_start: &'a [u32],
+    particles: usize,
+    capacity: usize,
     /// The new contacts.
     count: &'a [u32],
     start: &'a [u32],
     floor_on: &'a [u32],
     floor_load: &'a [[f64; 6]],
-    nb: &'a Neighbours<'a>,
     /// `(h/m, h/I, h g)` of the second half kick, `None` to take the velocities as they are.
     kick: Option<(f64, f64, f64)>,
 }
@@ -773,23 +758,34 @@ struct GatherShared<'a> {
 /// exactly the terms and order of one contact after the other in particle order; then the
 /// second half kick `v = v½ + ½ a Δt`, ω likewise. Writes only `out`.
 fn gather_part(sh: &GatherShared<'_>, out: &mut GatherPart<'_>) {
-    let first = out.first;
+    let (q, first) = (out.part, out.first);
+    // The contacts with lower partners, summed into F and torque: i is their j, so they push i
+    // by −f and twist it by the torque. Taken part by part from the first, each part's in slot
+    // order: by ascending partner for each i.
+    out.force.fill([0.0; 3]);
+    out.torque.fill([0.0; 3]);
+    for p in 0..=q {
+        let base = bound(sh.particles, p) * sh.capacity;
+        let at = &sh.outbox_start[p * (PARTS + 1) + q..];
+        let r = base + at[0] as usize..base + at[1] as usize;
+        for (l, &j) in sh.outbox[r.clone()].iter().zip(&sh.outbox_target[r]) {
+            let j = j as usize - first;
+            let (f, t) = (&mut out.force[j], &mut out.torque[j]);
+            for a in 0..3 {
+                f[a] -= l[a];
+                t[a] += l[3 + a];
+            }
+        }
+    }
     let parts = out
         .vel
         .iter_mut()
         .zip(out.omega.iter_mut())
         .zip(out.force.iter_mut().zip(out.torque.iter_mut()));
     for (i, ((vel, omega), (force, torque))) in (first..).zip(parts) {
-        let mut s = [0.0f64; 6];
-        // i's contacts with lower partners: i is their j, so they push i by −f, twist it by the
-        // torque. An entry that does not touch points at the untouched load.
-        for &e in sh.nb.incoming(i) {
-            let l = &sh.load[sh.entry_slot[e as usize] as usize];
-            for a in 0..3 {
-                s[a] -= l[a];
-                s[3 + a] += l[3 + a];
-            }
-        }
+        let mut s = [
+            force[0], force[1], force[2], torque[0], torque[1], torque[2],
+        ];
         let own = sh.start[i] as usize;
         for l in &sh.load[own..own + sh.count[i] as usize] {
             for a in 0..6 {
@@ -844,15 +840,15 @@ fn forces(
 ) -> Result<(), Error> {
     let n = b.pos.len();
     let cap = c.capacity;
-    let untouched = n * cap;
-    c.load[untouched] = UNTOUCHED;
     {
         let mut count = chunks(c.next_count, n, 1).into_iter();
         let mut start = chunks(c.next_start, n, 1).into_iter();
         let mut partner = chunks(c.next_partner, n, cap).into_iter();
         let mut history = chunks(c.next_history, n, cap).into_iter();
         let mut load = chunks(c.load, n, cap).into_iter();
-        let mut entry = chunks(c.entry_slot, n, nb.capacity).into_iter();
+        let mut outbox = chunks(c.outbox, n, cap).into_iter();
+        let mut outbox_target = chunks(c.outbox_target, n, cap).into_iter();
+        let mut outbox_start = c.outbox_start.chunks_mut(PARTS + 1);
         let mut floor_on = chunks(c.next_floor_on, n, 1).into_iter();
         let mut floor_h = chunks(c.next_floor, n, 1).into_iter();
         let mut floor_load = chunks(b.sums, n, 1).into_iter();
@@ -863,7 +859,9 @@ fn forces(
             partner: partner.next().unwrap_or_default(),
             history: history.next().unwrap_or_default(),
             load: load.next().unwrap_or_default(),
-            entry_slot: entry.next().unwrap_or_default(),
+            outbox: outbox.next().unwrap_or_default(),
+            outbox_target: outbox_target.next().unwrap_or_default(),
+            outbox_start: outbox_start.next().unwrap_or_default(),
             floor_on: floor_on.next().unwrap_or_default(),
             floor: floor_h.next().unwrap_or_default(),
             floor_load: floor_load.next().unwrap_or_default(),
@@ -880,7 +878,7 @@ fn forces(
             floor: c.floor,
             capacity: cap,
             nb,
-            untouched: untouched as u32,
+            part_of: c.part_of,
             at: floor,
             slip_dt,
         };
@@ -894,6 +892,7 @@ fn forces(
         let mut force = chunks(b.next_force, n, 1).into_iter();
         let mut torque = chunks(b.next_torque, n, 1).into_iter();
         let mut items: [GatherPart<'_>; PARTS] = core::array::from_fn(|p| GatherPart {
+            part: p,
             first: bound(n, p),
             vel: vel.next().unwrap_or_default(),
             omega: omega.next().unwrap_or_default(),
@@ -903,12 +902,15 @@ fn forces(
         let shared = GatherShared {
             half: b.half,
             load: c.load,
-            entry_slot: c.entry_slot,
+            outbox: c.outbox,
+            outbox_target: c.outbox_target,
+            outbox_start: c.outbox_start,
+            particles: n,
+            capacity: cap,
             count: c.next_count,
             start: c.next_start,
             floor_on: c.next_floor_on,
             floor_load: b.sums,
-            nb,
             kick,
         };
         phase(exec, &mut items, |out, _| gather_part(&shared, out))?;
