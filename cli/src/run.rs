@@ -36,8 +36,10 @@ const MC_SLICE: u64 = 1 << 20;
 /// Time steps (DMD) per slice between checks for a stop request.
 const DMD_SLICE: u64 = 200;
 /// Taps a realization may run ahead of the first tap not yet in the tables (what it completes
-/// ahead is held in memory until then).
-pub const LEAD: u32 = 8;
+/// ahead is held in memory until then). One, as the lock step allowed at a stop: a stop request
+/// then still finds the last taps in progress, and every tap's frames and checkpoints are those
+/// of the lock step; the runners no longer wait for the slowest realization at every tap.
+pub const LEAD: u32 = 1;
 
 /// A DMD step's parts on `workers` threads of the rayon pool the caller runs in: cut into that
 /// many contiguous groups, one `rayon::join` per cut (the calling thread runs the first group).
@@ -708,6 +710,7 @@ pub fn run(
     });
     let wake = Condvar::new();
     let mut sink_error = None;
+    let mut stop_at: Option<u32> = None;
     let mut next = first;
     let mut pending: Vec<BTreeMap<u32, Done>> = (0..count).map(|_| BTreeMap::new()).collect();
     std::thread::scope(|scope| {
@@ -731,7 +734,14 @@ pub fn run(
                 }
             }
             // Assemble every tap now complete in all realizations, in order.
-            while sink_error.is_none()
+            // A stop request: the tap now due still goes into the tables once every
+            // realization has it (as in the lock step); those after it are abandoned, whatever
+            // the runners have done ahead.
+            if stop_at.is_none() && stopping() {
+                stop_at = Some(next);
+            }
+            while stop_at.is_none_or(|last| next <= last)
+                && sink_error.is_none()
                 && next <= settings.taps
                 && (0..count).all(|i| held[i] > next || pending[i].contains_key(&next))
             {
