@@ -15,6 +15,7 @@
 //! - [`checkpoint`]: each realization's saved state, for `--resume`.
 //! - [`fit`]: the inverse-log law fitted by least squares.
 //! - [`plot`]: hand-written SVG line plots.
+//! - [`reproduce`]: `tapsim reproduce FIGURE`, the paper's figures as fixed studies.
 #![deny(missing_docs)]
 
 /// A line on stderr that never panics: after SIGHUP the terminal may be gone, and a log pipe may be
@@ -32,6 +33,7 @@ pub mod fit;
 pub mod output;
 pub mod params;
 pub mod plot;
+pub mod reproduce;
 pub mod run;
 pub mod settings;
 pub mod signals;

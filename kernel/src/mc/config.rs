@@ -1,4 +1,4 @@
-//! Monte Carlo configuration: PHYSICS.md §1 defaults, validation, and the values derived from it.
+//! Monte Carlo configuration: docs/model.md §1 defaults, validation, and the values derived from it.
 
 use crate::error::{check, positive};
 use crate::grid::{GridDims, NeighbourGrid};
@@ -13,7 +13,7 @@ pub const PAPER_PARTICLES: u32 = 3456;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SettleRule {
     /// Both the bulk solids fraction and the mean center height have stopped changing (default;
-    /// PHYSICS.md §1: with v alone a bed still falling as a whole is taken as settled).
+    /// docs/model.md §1: with v alone a bed still falling as a whole is taken as settled).
     FractionAndHeight,
     /// The paper's rule to the letter: only the bulk solids fraction.
     FractionOnly,
@@ -288,9 +288,10 @@ impl Derived {
     pub(crate) fn storage(&self, n: usize) -> StorageSize {
         let slots = self.cells.cells() * self.cell_capacity;
         StorageSize {
-            // positions, slot positions, column scratch, neighbour-list references
-            floats: 3 * n + 3 * slots + self.columns + 3 * n,
-            // cell_of, slot_of, cell counts, slot ids, measure grid, shuffle order, neighbour lists
+            // positions, slot positions, column scratch, neighbour-list references and lengths
+            floats: 3 * n + 3 * slots + self.columns + super::verlet::VerletLists::floats(n),
+            // cell and slot of each particle, cell counts, slot ids, measure grid, shuffle order,
+            // neighbour lists
             words: n
                 + n
                 + self.cells.cells()

@@ -1,4 +1,4 @@
-//! Hard-sphere Monte Carlo under gravity (PHYSICS.md §1): Metropolis trial moves with an adaptive
+//! Hard-sphere Monte Carlo under gravity (docs/model.md §1): Metropolis trial moves with an adaptive
 //! step, a random pour, γ-lift and λ-dilation taps, and settling until v (and ȳ) stop changing.
 //!
 //! Units: d = 1, m g = 1. Pour and tap are state machines: `begin_*` starts one, [`Mc::advance`]
@@ -160,21 +160,44 @@ impl Settle {
     };
 }
 
+/// How many trials ahead of its run a trial's cell slot is requested (see `Mc::run_batch`).
+const SLOT_AHEAD: usize = 4;
+
 /// The trials of one batch that the draws did not reject: (index in the batch, draws).
-#[derive(Clone, Copy)]
-struct Batch {
-    kept: [(u32, Draw); draws::BATCH],
-    len: usize,
-}
+type Batch = heapless::Vec<(u32, Draw), { draws::BATCH }>;
 
-impl Batch {
-    const EMPTY: Batch = Batch {
-        kept: [(0, Draw::NONE); draws::BATCH],
-        len: 0,
-    };
-}
-
-/// A hard-sphere Monte Carlo simulation over host-lent storage.
+/// A hard-sphere Monte Carlo simulation over host-lent storage (docs/model.md §1).
+///
+/// Pour a bed, tap it, measure it. The blocking calls ([`Mc::pour`], [`Mc::tap`]) are loops over
+/// [`Mc::advance`], which a host with a time budget calls itself; any slicing gives the same bits.
+///
+/// ```
+/// use tapsim_kernel::mc::{Mc, McConfig, Outcome, Tap};
+/// use tapsim_kernel::Storage;
+///
+/// # fn main() -> Result<(), tapsim_kernel::Error> {
+/// let config = McConfig { particles: 150, box_x: 4.0, box_z: 4.0, ..McConfig::default() };
+/// let size = Mc::storage_size(&config)?;
+/// let (mut floats, mut words) = (vec![0.0; size.floats], vec![0; size.words]);
+/// let mut mc = Mc::new(&config, Storage { floats: &mut floats, words: &mut words })?;
+///
+/// mc.pour()?;
+/// let poured = mc.measure()?.bed.bulk_fraction;
+///
+/// // One γ = 0.25 tap, advanced in slices of at most 50 000 trial moves.
+/// mc.begin_tap(Tap::Lift { gamma: 0.25 })?;
+/// let progress = loop {
+///     let p = mc.advance(50_000)?;
+///     if p.done() {
+///         break p;
+///     }
+/// };
+/// assert_eq!(progress.outcome, Outcome::Converged);
+/// let tapped = mc.measure()?.bed;
+/// assert!(poured > 0.5 && tapped.bulk_fraction > 0.5);
+/// # Ok(())
+/// # }
+/// ```
 #[derive(Debug)]
 pub struct Mc<'a> {
     config: McConfig,
@@ -218,13 +241,12 @@ impl<'a> Mc<'a> {
         let positions = carve.vectors(n);
         let slot_positions = carve.vectors(slots);
         let columns = carve.floats(derived.columns);
-        let cell_of = carve.words(n);
-        let slot_of = carve.words(n);
+        let cell_at = carve.words(2 * n).as_chunks_mut::<2>().0;
         let counts = carve.words(derived.cells.cells());
         let ids = carve.words(slots);
         let grid_words = carve.words(NeighbourGrid::words(&derived.measure_grid, n));
         let order = carve.words(n);
-        let refs = carve.vectors(n);
+        let list_floats = carve.floats(VerletLists::floats(n));
         let list_words = carve.words(VerletLists::words(n));
         positions.fill([0.0; 3]);
         Ok(Mc {
@@ -237,13 +259,12 @@ impl<'a> Mc<'a> {
                 counts,
                 ids,
                 slot_positions,
-                cell_of,
-                slot_of,
+                cell_at,
             ),
             grid: NeighbourGrid::new(derived.measure_grid, grid_words),
             columns,
             order,
-            lists: VerletLists::new(&derived.world, refs, list_words),
+            lists: VerletLists::new(&derived.world, n, list_floats, list_words),
             rng: Rng::new(config.seed, config.stream),
             placed: 0,
             delta: config.delta_pour,
@@ -715,11 +736,12 @@ impl<'a> Mc<'a> {
     /// Runs up to `n` trial moves; returns how many ran (fewer only if a cell would overflow).
     ///
     /// Trials are drawn a batch at a time (see [`draws`]): the survivors of the draws are packed
-    /// without a branch, then run in order. Batches are drawn two ahead of the one that runs, and
-    /// on a big bed each mover's position and list (which holds its neighbours' positions, see
-    /// [`verlet`]) are read as it is drawn, so that they are in cache when its trial runs. The
-    /// generator ends after the draws of the trials that ran, exactly as if each trial had drawn
-    /// for itself.
+    /// without a branch, then run in order. Batches are drawn two ahead of the one that runs. On a
+    /// big bed, the lines of each kept trial (its mover's position and list block, which holds
+    /// the neighbours' positions, see [`verlet`]) are requested by cache prefetches a batch ahead,
+    /// one trial's worth as each trial runs: the prefetches do not wait for their lines, so about
+    /// a batch of trials' misses are in flight while trials run. The generator ends after the
+    /// draws of the trials that ran, exactly as if each trial had drawn for itself.
     fn run_trials(&mut self, n: u64) -> u64 {
         if !self.lists.valid() && self.delta <= verlet::MAX_DELTA && self.cells.wide_enough() {
             self.lists
@@ -733,11 +755,16 @@ impl<'a> Mc<'a> {
         };
         let warm = self.positions.len() >= draws::WARM_FROM;
         let start = self.rng.clone();
-        let mut batches = [Batch::EMPTY; 3];
+        let mut batches = [const { Batch::new() }; 3];
         let total = n.div_ceil(draws::BATCH as u64);
         let size = |b: u64| (n - b * draws::BATCH as u64).min(draws::BATCH as u64) as usize;
         for b in 0..total.min(2) {
-            self.draw_batch(&drawer, &mut batches[b as usize], size(b), warm);
+            self.draw_batch(&drawer, &mut batches[b as usize], size(b));
+        }
+        if warm {
+            for &(_, draw) in &batches[0] {
+                self.request(draw.particle as usize);
+            }
         }
         // Count in registers; the counters are settled once per call.
         let mut accepted = 0u64;
@@ -745,22 +772,17 @@ impl<'a> Mc<'a> {
         for b in 0..total {
             if b + 2 < total {
                 let slot = &mut batches[((b + 2) % 3) as usize];
-                self.draw_batch(&drawer, slot, size(b + 2), warm);
+                self.draw_batch(&drawer, slot, size(b + 2));
             }
-            let batch = &batches[(b % 3) as usize];
-            for &(t, draw) in &batch.kept[..batch.len] {
-                match self.trial(&draw) {
-                    Ok(a) => accepted += u64::from(a),
-                    Err(_) => {
-                        // Rare (a full cell): replay the draws of the trials that ran.
-                        done += u64::from(t);
-                        self.rng = start;
-                        for _ in 0..done {
-                            drawer.draw(&mut self.rng);
-                        }
-                        return self.count_trials(done, accepted);
-                    }
+            let (now, next) = (&batches[(b % 3) as usize], &batches[((b + 1) % 3) as usize]);
+            if let Err(t) = self.run_batch(now, next, warm, &mut accepted) {
+                // Rare (a full cell): replay the draws of the trials that ran.
+                done += u64::from(t);
+                self.rng = start;
+                for _ in 0..done {
+                    drawer.draw(&mut self.rng);
                 }
+                return self.count_trials(done, accepted);
             }
             done += size(b) as u64;
         }
@@ -776,25 +798,68 @@ impl<'a> Mc<'a> {
         done
     }
 
-    /// Draws the next `m` trials into `batch`, keeping those the draws do not reject; with
-    /// `warm`, requests each mover's data.
+    /// Runs the trials of `now`, counting the accepted ones into `accepted`; with `warm`, requests
+    /// the lines of the trials of `next` meanwhile, one as each trial runs. A trial that would
+    /// overflow a cell stops the batch: `Err` of its index in the batch.
     #[inline(always)]
-    fn draw_batch(&mut self, drawer: &Drawer, batch: &mut Batch, m: usize, warm: bool) {
+    fn run_batch(
+        &mut self,
+        now: &Batch,
+        next: &Batch,
+        warm: bool,
+        accepted: &mut u64,
+    ) -> Result<(), u32> {
+        for (k, &(t, draw)) in now.iter().enumerate() {
+            if warm {
+                if let Some(&(_, ahead)) = next.get(k) {
+                    self.request(ahead.particle as usize);
+                }
+                // A few trials ahead, the slot an accepted move writes: found through the
+                // mover's cell and slot indices, requested a batch ago.
+                if let Some(&(_, soon)) = now.get(k + SLOT_AHEAD) {
+                    self.cells.prefetch_slot(soon.particle as usize);
+                }
+            }
+            match self.trial(&draw) {
+                Ok(a) => *accepted += u64::from(a),
+                Err(_) => return Err(t),
+            }
+        }
+        if warm {
+            for &(_, ahead) in next.iter().skip(now.len()) {
+                self.request(ahead.particle as usize);
+            }
+        }
+        Ok(())
+    }
+
+    /// Draws the next `m` trials into `batch`, keeping those the draws do not reject.
+    #[inline(always)]
+    fn draw_batch(&mut self, drawer: &Drawer, batch: &mut Batch, m: usize) {
+        // Every trial is written at the kept count, which then moves on only if the trial is
+        // kept: no branch on a coin toss. So the slots up to `m` must exist first (`m` ≤ BATCH,
+        // so `resize` cannot fail).
+        let _ = batch.resize(m, (0, Draw::NONE));
         let mut kept = 0;
         for t in 0..m {
             let draw = drawer.draw(&mut self.rng);
-            if warm {
-                let i = draw.particle as usize;
-                hint::prefetch(self.positions, i);
-                self.lists.prefetch(i);
-            }
-            batch.kept[kept] = (t as u32, draw);
+            batch[kept] = (t as u32, draw);
             kept += usize::from(!draw.rejected);
         }
-        batch.len = kept;
+        batch.truncate(kept);
     }
 
-    /// One Metropolis trial move (PHYSICS.md §1) with the given draws. Returns whether it was
+    /// Asks for the lines a trial of particle `i` reads: its position, its reference, list
+    /// length and list block (see [`verlet`]), and (for an accepted move) its cell and slot
+    /// indices.
+    #[inline(always)]
+    fn request(&self, i: usize) {
+        hint::prefetch(self.positions, i);
+        self.lists.prefetch(i);
+        self.cells.prefetch_index(i);
+    }
+
+    /// One Metropolis trial move (docs/model.md §1) with the given draws. Returns whether it was
     /// accepted.
     #[inline]
     fn trial(&mut self, draw: &Draw) -> Result<bool, Error> {
