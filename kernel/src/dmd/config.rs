@@ -1,6 +1,5 @@
 //! DMD configuration: the paper preset of docs/model.md §2 (SI units), validation, derived values.
 
-use super::tasks::PARTS;
 use crate::error::{check, positive};
 use crate::grid::{GridDims, NeighbourGrid};
 use crate::measure::{self, MeasureConfig};
@@ -436,13 +435,13 @@ impl Derived {
             // torque sums, list reference positions), pair and floor histories, the pair
             // histories being written, column scratch.
             // The parallel step's scratch (v, ω, F, torque and floor contacts being written,
-            // the pair loads by slot and sorted by their partner's part).
+            // the pair loads by slot).
             floats: 11 * 3 * n
                 + History::FLOATS * (2 * slots + n)
                 + self.columns
                 + 4 * 3 * n
                 + History::FLOATS * n
-                + 2 * 6 * slots,
+                + 6 * slots,
             // slot counts and starts, partners, floor flags; the starts and partners being
             // written; both grids; the placement cell list (heads, links); the neighbour list
             // (counts, entries).
@@ -457,12 +456,12 @@ impl Derived {
                 + n
                 + n
                 + n * self.neighbour_capacity
-                // The parallel step's scratch: counts and floor flags being written, the
-                // sorted loads' partners and each part's ranges of them, each particle's part.
+                // The parallel step's scratch: counts and floor flags being written; the
+                // lists' packed entry numbers and the entries by partner (starts, entries);
+                // each entry's new slot.
                 + 2 * n
-                + slots
-                + PARTS * (PARTS + 1)
-                + n,
+                + 2 * (n + 1)
+                + 2 * n * self.neighbour_capacity,
         }
     }
 }

@@ -30,7 +30,7 @@
 
 use super::contact::{distances, History, Lanes, Springs, BATCH};
 use super::simd;
-use super::tasks::{bound, chunks, phase, Executor, Serial, PARTS};
+use super::tasks::{bound, chunks, chunks_at, phase, Executor, Serial, PARTS};
 use crate::grid::NeighbourGrid;
 use crate::{Error, World};
 
@@ -86,14 +86,9 @@ pub(crate) struct Contacts<'a> {
     /// Scratch: what each new pair contact does to its lower particle i, the force then the
     /// torque (by new slot; the partner gets −force and +torque).
     pub load: &'a mut [[f64; 6]],
-    /// Scratch: the same loads sorted by the part of j, for j's gather: part p's contacts are
-    /// in its slot range, those with j in part q at `outbox_start[p (PARTS + 1) + q ..= + 1]`
-    /// from the range's start (in slot order, so by ascending i), with j in `outbox_target`.
-    pub outbox: &'a mut [[f64; 6]],
-    pub outbox_target: &'a mut [u32],
-    pub outbox_start: &'a mut [u32],
-    /// The part of each particle (fixed).
-    pub part_of: &'a mut [u32],
+    /// Scratch: the new slot of each neighbour-list entry (by packed entry number,
+    /// `Neighbours::first`), `u32::MAX` if it does not touch.
+    pub slot_of: &'a mut [u32],
 }
 
 impl Contacts<'_> {
@@ -260,6 +255,13 @@ pub(crate) struct Neighbours<'a> {
     pub capacity: usize,
     pub count: &'a mut [u32],
     pub list: &'a mut [u32],
+    /// Packed entry numbers: particle i's entries are `first[i] .. first[i + 1]` (n + 1
+    /// words), in list order.
+    pub first: &'a mut [u32],
+    /// The entries naming each particle as the partner: j's are `rev[rev_start[j] ..
+    /// rev_start[j + 1]]` (n + 1 words), entries (k, j) by ascending k.
+    pub rev_start: &'a mut [u32],
+    pub rev: &'a mut [u32],
     /// Positions at the last build.
     pub reference: &'a mut [[f64; 3]],
     /// Longest list at the last build.
@@ -319,9 +321,42 @@ impl Neighbours<'_> {
         })?;
         // Ascending partners: the force pass merges them with the (sorted) contact slots.
         let mut longest = 0;
+        let mut total = 0u64;
         for (i, &k) in count.iter().enumerate() {
             list[i * cap..i * cap + k as usize].sort_unstable();
             longest = longest.max(k as usize);
+            total += u64::from(k);
+        }
+        // Entry numbers are u32.
+        if total > u64::from(u32::MAX) {
+            return Err(Error::Capacity);
+        }
+        // The packed entry numbers, and the turned-around index: counted per partner, the
+        // counts summed up to each partner's end, then filled from the last particle down,
+        // each entry put just before the previous one of its partner, so that every partner's
+        // entries end up by ascending lower particle (no scratch needed).
+        let (first, rev_start, rev) = (&mut *self.first, &mut *self.rev_start, &mut *self.rev);
+        first[0] = 0;
+        rev_start.fill(0);
+        for i in 0..count.len() {
+            let own = &list[i * cap..i * cap + count[i] as usize];
+            first[i + 1] = first[i] + own.len() as u32;
+            for &j in own {
+                rev_start[j as usize] += 1;
+            }
+        }
+        let mut end = 0;
+        for r in rev_start.iter_mut() {
+            end += *r;
+            *r = end;
+        }
+        for i in (0..count.len()).rev() {
+            let own = &list[i * cap..i * cap + count[i] as usize];
+            for (e, &j) in (first[i]..).zip(own) {
+                let at = &mut rev_start[j as usize];
+                *at -= 1;
+                rev[*at as usize] = e;
+            }
         }
         self.longest = longest;
         self.reference.copy_from_slice(pos);
@@ -423,20 +458,24 @@ struct Scene<'a> {
 }
 
 /// A part's outputs in the contact pass: its particles' new counts, starts and floor contacts,
-/// and its chunk of the slots (partners, histories, loads) and of the list entries' slots.
+/// its chunk of the slots (partners, histories) and of the list entries' loads.
 struct PairPart<'a> {
     first: usize,
     count: &'a mut [u32],
     start: &'a mut [u32],
-    partner: &'a mut [u32],
-    history: &'a mut [[f64; 7]],
-    load: &'a mut [[f64; 6]],
-    outbox: &'a mut [[f64; 6]],
-    outbox_target: &'a mut [u32],
-    outbox_start: &'a mut [u32],
+    slots: Slots<'a>,
+    /// The new slots of the part's particles' list entries (from the entry `nb.first[first]`).
+    slot_of: &'a mut [u32],
     floor_on: &'a mut [u32],
     floor: &'a mut [[f64; 7]],
     floor_load: &'a mut [[f64; 6]],
+}
+
+/// A part's chunk of the new contact slots: partners, histories, loads.
+struct Slots<'a> {
+    partner: &'a mut [u32],
+    history: &'a mut [[f64; 7]],
+    load: &'a mut [[f64; 6]],
 }
 
 impl Batch {
@@ -458,7 +497,7 @@ impl Batch {
     /// Evaluates the gathered pair contacts and stores them in gathering order: the load on i
     /// (force and torque), the history and the partner, at the contact's new slot.
     #[inline(never)]
-    fn flush(&mut self, scene: &Scene<'_>, out: &mut PairPart<'_>) {
+    fn flush(&mut self, scene: &Scene<'_>, out: &mut Slots<'_>) {
         let len = self.len.min(BATCH);
         let r = scene.r;
         // Cut to indices below `u32::MAX`, so that a new contact's `src` is past its end.
@@ -562,15 +601,105 @@ struct PairShared<'a> {
     floor: &'a [[f64; 7]],
     capacity: usize,
     nb: &'a Neighbours<'a>,
-    part_of: &'a [u32],
     at: Floor,
     slip_dt: f64,
+}
+
+/// What the gathering loop reads for every particle of a part (see [`pair_part`]): the touching
+/// test's bounds, the positions, the old contacts' partners and the last slot.
+struct Screen<'a> {
+    world: World,
+    sure: f64,
+    band: f64,
+    cut: f64,
+    pos: &'a [[f64; 3]],
+    partners: &'a [u32],
+    last: usize,
+}
+
+/// The particle being gathered: its index, its old slots (count and first) and the global
+/// number of its first new slot.
+#[derive(Clone, Copy)]
+struct Particle {
+    i: usize,
+    old: usize,
+    base: usize,
+    at: usize,
+}
+
+/// Gathers particle `p.i`'s list entries `list` into the batch (see [`pair_part`]) and writes
+/// each entry's new slot into `slot_of` (one per entry; `u32::MAX`, no slot, for one that does
+/// not touch). Returns its number of contacts. A function of its own so that its arguments,
+/// the batch above all, are known not to overlap the slices it reads.
+#[inline(always)]
+fn gather_lanes(
+    batch: &mut Batch,
+    slot_of: &mut [u32],
+    list: &[u32],
+    sc: &Screen<'_>,
+    p: Particle,
+) -> usize {
+    let pi = sc.pos[p.i];
+    let d2 = sc.world.diameter * sc.world.diameter;
+    let mut from = 0usize;
+    let mut len = batch.len;
+    let len0 = len;
+    // A lane's contact takes the slot p.at + (lane − len0): the count of contacts is that of
+    // the kept lanes.
+    let off = (p.at as u32).wrapping_sub(len0 as u32);
+    for (&j, slot) in list.iter().zip(slot_of.iter_mut()) {
+        let s = separation(&sc.world, &pi, &sc.pos[j as usize]);
+        let r2 = dot(&s, &s);
+        // Touching iff r² < d²(1 + 10⁻⁹) and d − √r² > 0. Below d²(1 − 10⁻⁹) the second
+        // holds for sure, so the root is taken here only in a thin band around d² (rare, so
+        // a predictable branch), and for the kept pairs in the batch's second pass.
+        // The band (one comparison: a compound one would be two branches) is wider than
+        // [d²(1 − 10⁻⁹), d²(1 + 10⁻⁹)), and the test inside it the exact one.
+        let mut touching = r2 < sc.sure;
+        if (r2 - d2).abs() < sc.band {
+            touching = (r2 < sc.cut) & (sc.world.diameter - simd::sqrt1(r2) > 0.0);
+        }
+        // Both the list and the old slots ascend by partner: merge (an old partner is
+        // normally on the list, so the skip loop hardly ever runs).
+        // The read is clamped into the array and `u32::MAX` or-ed in once i's old slots are
+        // used up, by a mask from the sign of `from − old`: as a select or a compound
+        // condition, LLVM makes it a branch, and whether old slots are left is not
+        // predictable.
+        let partner_at = |from: usize| {
+            let left = ((from as i64).wrapping_sub(p.old as i64) >> 63) as u32;
+            sc.partners[(p.base + from).min(sc.last)] | !left
+        };
+        let mut cur = partner_at(from);
+        while cur < j {
+            from += 1;
+            cur = partner_at(from);
+        }
+        let found = cur == j;
+        batch.src[len] = if found {
+            (p.base + from) as u32
+        } else {
+            u32::MAX
+        };
+        from += usize::from(found);
+        for (a, &x) in s.iter().enumerate() {
+            batch.s[a][len] = x;
+        }
+        batch.r2[len] = r2;
+        batch.i[len] = p.i as u32;
+        batch.j[len] = j;
+        // The slot, or all bits set (a mask from the flag: no select).
+        *slot = off.wrapping_add(len as u32) | u32::from(touching).wrapping_sub(1);
+        len += usize::from(touching);
+    }
+    batch.len = len;
+    len - len0
 }
 
 /// The contact pass of one part (particles `out.first ..`): its pair contacts, found in the
 /// fixed order (particle i, its partners ascending) and gathered without a branch (every list
 /// entry is written to the next lane, which only a touching one keeps), evaluated together
 /// ([`Lanes::evaluate`]) and stored by new slot; then its floor contacts. Writes only `out`.
+#[inline(never)]
 fn pair_part(sh: &PairShared<'_>, out: &mut PairPart<'_>, batch: &mut Batch) {
     let law = sh.law;
     let w = &law.world;
@@ -605,86 +734,54 @@ fn pair_part(sh: &PairShared<'_>, out: &mut PairPart<'_>, batch: &mut Batch) {
     batch.lanes.mu = [law.mu; BATCH];
     batch.len = 0;
     batch.slot = 0;
+    let screen = Screen {
+        world: *w,
+        sure,
+        band,
+        cut,
+        pos: sh.pos,
+        partners,
+        last,
+    };
     // The part's slots start at first·capacity.
     let mut at = first * sh.capacity;
-    for i in first..end {
+    // Per particle: its old slots (count, first), its list, its new slots (first, count), all
+    // zipped (no bounds check per particle); its entries' new slots follow the previous
+    // particle's.
+    let olds = sh.count[first..end].iter().zip(&sh.start[first..end]);
+    let lists = nb.count[first..end]
+        .iter()
+        .zip(nb.list[first * nb.capacity..end * nb.capacity].chunks_exact(nb.capacity));
+    let news = out.start.iter_mut().zip(out.count.iter_mut());
+    let mut slot_of = &mut *out.slot_of;
+    for (i, (((&old, &base), (&len, list)), (start, count))) in
+        (first..).zip(olds.zip(lists).zip(news))
+    {
         if batch.len + per_particle > BATCH {
-            batch.flush(&scene, out);
+            batch.flush(&scene, &mut out.slots);
         }
-        let pi = sh.pos[i];
-        // i's slots, sliced once (one bounds check per particle, not per contact).
-        let old = sh.count[i] as usize;
-        let base = sh.start[i] as usize;
         // The new slots follow the previous particle's: at ≤ i·capacity, so they fit.
-        out.start[i - first] = at as u32;
-        let (mut from, mut k) = (0usize, 0usize);
-        let mut len = batch.len;
-        for &j in nb.of(i) {
-            let s = separation(w, &pi, &sh.pos[j as usize]);
-            let r2 = dot(&s, &s);
-            // Touching iff r² < d²(1 + 10⁻⁹) and d − √r² > 0. Below d²(1 − 10⁻⁹) the second
-            // holds for sure, so the root is taken here only in a thin band around d² (rare, so
-            // a predictable branch), and for the kept pairs in the batch's second pass.
-            // The band (one comparison: a compound one would be two branches) is wider than
-            // [d²(1 − 10⁻⁹), d²(1 + 10⁻⁹)), and the test inside it the exact one.
-            let mut touching = r2 < sure;
-            if (r2 - d2).abs() < band {
-                touching = (r2 < cut) & (w.diameter - simd::sqrt1(r2) > 0.0);
-            }
-            // Both the list and the old slots ascend by partner: merge (an old partner is
-            // normally on the list, so the skip loop hardly ever runs).
-            // The read is clamped into the array and `u32::MAX` or-ed in once i's old slots are
-            // used up, by a mask from the sign of `from − old`: as a select or a compound
-            // condition, LLVM makes it a branch, and whether old slots are left is not
-            // predictable.
-            let partner_at = |from: usize| {
-                let left = ((from as i64).wrapping_sub(old as i64) >> 63) as u32;
-                partners[(base + from).min(last)] | !left
-            };
-            let mut cur = partner_at(from);
-            while cur < j {
-                from += 1;
-                cur = partner_at(from);
-            }
-            let found = cur == j;
-            batch.src[len] = if found {
-                (base + from) as u32
-            } else {
-                u32::MAX
-            };
-            from += usize::from(found);
-            for (a, &x) in s.iter().enumerate() {
-                batch.s[a][len] = x;
-            }
-            batch.r2[len] = r2;
-            batch.i[len] = i as u32;
-            batch.j[len] = j;
-            len += usize::from(touching);
-            k += usize::from(touching);
-        }
-        batch.len = len;
-        out.count[i - first] = k as u32;
+        *start = at as u32;
+        let list = &list[..(len as usize).min(list.len())];
+        let rest = core::mem::take(&mut slot_of);
+        let (own, rest) = rest.split_at_mut(list.len().min(rest.len()));
+        slot_of = rest;
+        let k = gather_lanes(
+            batch,
+            own,
+            list,
+            &screen,
+            Particle {
+                i,
+                old: old as usize,
+                base: base as usize,
+                at,
+            },
+        );
+        *count = k as u32;
         at += k;
     }
-    batch.flush(&scene, out);
-
-    // The loads again, sorted by the part of j (a counting sort, stable: by ascending i within
-    // each), for the gathers of those parts.
-    let used = at - first * sh.capacity;
-    let mut start = [0u32; PARTS + 1];
-    for &j in &out.partner[..used] {
-        start[sh.part_of[j as usize] as usize + 1] += 1;
-    }
-    for q in 0..PARTS {
-        start[q + 1] += start[q];
-    }
-    out.outbox_start.copy_from_slice(&start);
-    for (&j, load) in out.partner[..used].iter().zip(out.load[..used].iter()) {
-        let cursor = &mut start[sh.part_of[j as usize] as usize];
-        out.outbox[*cursor as usize] = *load;
-        out.outbox_target[*cursor as usize] = j;
-        *cursor += 1;
-    }
+    batch.flush(&scene, &mut out.slots);
 
     // The floor: a sphere of infinite mass and radius below i, n = −ŷ; the slip and the normal
     // velocity as v_rel = ẏ_f ŷ − v_i − R ω_i × n gives them. Its load is added to i's sums
@@ -734,7 +831,6 @@ fn pair_part(sh: &PairShared<'_>, out: &mut PairPart<'_>, batch: &mut Batch) {
 
 /// A part's outputs in the gather: its particles' v, ω, F and torque at t_{n+1}.
 struct GatherPart<'a> {
-    part: usize,
     first: usize,
     vel: &'a mut [[f64; 3]],
     omega: &'a mut [[f64; 3]],
@@ -745,12 +841,10 @@ struct GatherPart<'a> {
 /// What every part of the gather reads.
 struct GatherShared<'a> {
     half: &'a [[f64; 6]],
+    /// The loads by new slot, the new slot of each list entry, the lists' entry numbers.
     load: &'a [[f64; 6]],
-    outbox: &'a [[f64; 6]],
-    outbox_target: &'a [u32],
-    outbox_start: &'a [u32],
-    particles: usize,
-    capacity: usize,
+    slot_of: &'a [u32],
+    nb: &'a Neighbours<'a>,
     /// The new contacts.
     count: &'a [u32],
     start: &'a [u32],
@@ -764,50 +858,68 @@ struct GatherShared<'a> {
 /// partners by ascending partner, its own contacts by ascending partner, its floor contact),
 /// exactly the terms and order of one contact after the other in particle order; then the
 /// second half kick `v = v½ + ½ a Δt`, ω likewise. Writes only `out`.
+///
+/// The contacts with lower partners are taken from the turned-around lists, so an entry that
+/// does not touch adds +0.0 (subtracts it, for the force), which leaves every sum's bits as
+/// they are. A sum starts at +0.0, and under
+/// round-to-nearest x + y is −0.0 only when x and y are both −0.0, so a sum is never −0.0; and
+/// s ± 0.0 = s for every s but −0.0 (and NaN stays NaN). So the sums are those of the contacts
+/// alone, term by term (pinned by `tests/dmd_parallel.rs` against the serial goldens).
+#[inline(never)]
 fn gather_part(sh: &GatherShared<'_>, out: &mut GatherPart<'_>) {
-    let (q, first) = (out.part, out.first);
-    // The contacts with lower partners, summed into F and torque: i is their j, so they push i
-    // by −f and twist it by the torque. Taken part by part from the first, each part's in slot
-    // order: by ascending partner for each i.
-    out.force.fill([0.0; 3]);
-    out.torque.fill([0.0; 3]);
-    for p in 0..=q {
-        let base = bound(sh.particles, p) * sh.capacity;
-        let at = &sh.outbox_start[p * (PARTS + 1) + q..];
-        let r = base + at[0] as usize..base + at[1] as usize;
-        for (l, &j) in sh.outbox[r.clone()].iter().zip(&sh.outbox_target[r]) {
-            let j = j as usize - first;
-            let (f, t) = (&mut out.force[j], &mut out.torque[j]);
-            for a in 0..3 {
-                f[a] -= l[a];
-                t[a] += l[3 + a];
-            }
-        }
-    }
+    let first = out.first;
+    let end = first + out.vel.len();
+    let nb = sh.nb;
+    let load = &sh.load[..sh.load.len().min(u32::MAX as usize)];
+    // The part's new slots follow each other from its first particle's.
+    let mut own = load
+        .get(sh.start.get(first).map_or(0, |&s| s as usize)..)
+        .unwrap_or_default();
+    // Per particle, zipped (no bounds check per particle): the range of its entries in the
+    // turned-around lists, its contacts, its floor contact, its half-step velocities, its
+    // outputs.
+    let rev = nb.rev_start[first..=end].windows(2);
+    let floor = sh.floor_on[first..end]
+        .iter()
+        .zip(&sh.floor_load[first..end]);
     let parts = out
         .vel
         .iter_mut()
         .zip(out.omega.iter_mut())
         .zip(out.force.iter_mut().zip(out.torque.iter_mut()));
-    for (i, ((vel, omega), (force, torque))) in (first..).zip(parts) {
-        let mut s = [
-            force[0], force[1], force[2], torque[0], torque[1], torque[2],
-        ];
-        let own = sh.start[i] as usize;
-        for l in &sh.load[own..own + sh.count[i] as usize] {
+    let each = rev
+        .zip(&sh.count[first..end])
+        .zip(floor.zip(&sh.half[first..end]))
+        .zip(parts);
+    let kick = sh.kick;
+    for (((r, &count), ((&on, floor), u)), ((vel, omega), (force, torque))) in each {
+        let mut s = [0.0f64; 6];
+        // The contacts with lower partners: i is their j, so they push i by −f and twist it by
+        // the torque; by ascending lower partner.
+        for &e in &nb.rev[r[0] as usize..r[1] as usize] {
+            // All bits set: no slot, the entry does not touch (`load` is cut below u32::MAX).
+            let l = load
+                .get(sh.slot_of[e as usize] as usize)
+                .unwrap_or(&[0.0; 6]);
+            for a in 0..3 {
+                s[a] -= l[a];
+                s[3 + a] += l[3 + a];
+            }
+        }
+        let (mine, rest) = own.split_at(count as usize);
+        own = rest;
+        for l in mine {
             for a in 0..6 {
                 s[a] += l[a];
             }
         }
-        if sh.floor_on[i] == 1 {
-            let l = &sh.floor_load[i];
+        if on == 1 {
             for a in 0..6 {
-                s[a] += l[a];
+                s[a] += floor[a];
             }
         }
-        let u = &sh.half[i];
         let (f, t) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
-        (*vel, *omega) = match sh.kick {
+        (*vel, *omega) = match kick {
             Some((hm, hi, hg)) => (
                 [u[0] + f[0] * hm, u[1] + f[1] * hm - hg, u[2] + f[2] * hm],
                 [u[3] + t[0] * hi, u[4] + t[1] * hi, u[5] + t[2] * hi],
@@ -853,9 +965,7 @@ fn forces(
         let mut partner = chunks(c.next_partner, n, cap).into_iter();
         let mut history = chunks(c.next_history, n, cap).into_iter();
         let mut load = chunks(c.load, n, cap).into_iter();
-        let mut outbox = chunks(c.outbox, n, cap).into_iter();
-        let mut outbox_target = chunks(c.outbox_target, n, cap).into_iter();
-        let mut outbox_start = c.outbox_start.chunks_mut(PARTS + 1);
+        let mut slot_of = chunks_at(c.slot_of, |p| nb.first[bound(n, p)] as usize).into_iter();
         let mut floor_on = chunks(c.next_floor_on, n, 1).into_iter();
         let mut floor_h = chunks(c.next_floor, n, 1).into_iter();
         let mut floor_load = chunks(b.sums, n, 1).into_iter();
@@ -863,12 +973,12 @@ fn forces(
             first: bound(n, p),
             count: count.next().unwrap_or_default(),
             start: start.next().unwrap_or_default(),
-            partner: partner.next().unwrap_or_default(),
-            history: history.next().unwrap_or_default(),
-            load: load.next().unwrap_or_default(),
-            outbox: outbox.next().unwrap_or_default(),
-            outbox_target: outbox_target.next().unwrap_or_default(),
-            outbox_start: outbox_start.next().unwrap_or_default(),
+            slots: Slots {
+                partner: partner.next().unwrap_or_default(),
+                history: history.next().unwrap_or_default(),
+                load: load.next().unwrap_or_default(),
+            },
+            slot_of: slot_of.next().unwrap_or_default(),
             floor_on: floor_on.next().unwrap_or_default(),
             floor: floor_h.next().unwrap_or_default(),
             floor_load: floor_load.next().unwrap_or_default(),
@@ -885,7 +995,6 @@ fn forces(
             floor: c.floor,
             capacity: cap,
             nb,
-            part_of: c.part_of,
             at: floor,
             slip_dt,
         };
@@ -899,7 +1008,6 @@ fn forces(
         let mut force = chunks(b.next_force, n, 1).into_iter();
         let mut torque = chunks(b.next_torque, n, 1).into_iter();
         let mut items: [GatherPart<'_>; PARTS] = core::array::from_fn(|p| GatherPart {
-            part: p,
             first: bound(n, p),
             vel: vel.next().unwrap_or_default(),
             omega: omega.next().unwrap_or_default(),
@@ -909,11 +1017,8 @@ fn forces(
         let shared = GatherShared {
             half: b.half,
             load: c.load,
-            outbox: c.outbox,
-            outbox_target: c.outbox_target,
-            outbox_start: c.outbox_start,
-            particles: n,
-            capacity: cap,
+            slot_of: c.slot_of,
+            nb,
             count: c.next_count,
             start: c.next_start,
             floor_on: c.next_floor_on,
@@ -979,7 +1084,11 @@ pub(crate) fn step(
         });
         let (pos, vel, force, omega, torque) = (&*b.pos, &*b.vel, &*b.force, &*b.omega, &*b.torque);
         let shared_nb = &*nb;
+        let w = *w;
         phase(exec, &mut items, |out, _| {
+            // The constants in locals: captured by reference, they would be read again after
+            // every store.
+            let (hm, hi, hg, dt, w) = (hm, hi, hg, dt, w);
             let r = out.first..out.first + out.next.len();
             // Zipped, so that no array is bounds-checked per particle.
             let kick = pos[r.clone()]
@@ -998,7 +1107,7 @@ pub(crate) fn step(
                 *half = [vh[0], vh[1], vh[2], wh[0], wh[1], wh[2]];
             }
             // The skin test (not needed when the lists are rebuilt anyway).
-            out.moved = !expired && shared_nb.moved(w, out.next, &shared_nb.reference[r]);
+            out.moved = !expired && shared_nb.moved(&w, out.next, &shared_nb.reference[r]);
         })?;
         items.iter().any(|p| p.moved)
     };

@@ -362,16 +362,7 @@ impl<'a> Dmd<'a> {
             next_floor_on: carve.words(n),
             next_floor: carve.floats(History::FLOATS * n).as_chunks_mut::<7>().0,
             load: carve.floats(6 * n * cap).as_chunks_mut::<6>().0,
-            outbox: carve.floats(6 * n * cap).as_chunks_mut::<6>().0,
-            outbox_target: carve.words(n * cap),
-            outbox_start: carve.words(PARTS * (PARTS + 1)),
-            part_of: {
-                let part = carve.words(n);
-                for p in 0..PARTS {
-                    part[tasks::bound(n, p)..tasks::bound(n, p + 1)].fill(p as u32);
-                }
-                part
-            },
+            slot_of: carve.words(n * derived.neighbour_capacity),
         };
         let grid = NeighbourGrid::new(
             derived.cells,
@@ -388,6 +379,9 @@ impl<'a> Dmd<'a> {
             capacity: derived.neighbour_capacity,
             count: carve.words(n),
             list: carve.words(n * derived.neighbour_capacity),
+            first: carve.words(n + 1),
+            rev_start: carve.words(n + 1),
+            rev: carve.words(n * derived.neighbour_capacity),
             reference: carve.vectors(n),
             longest: 0,
             valid: false,

@@ -117,6 +117,17 @@ pub(crate) fn chunks<T>(mut s: &mut [T], n: usize, stride: usize) -> [&mut [T]; 
     })
 }
 
+/// `s` cut into the parts' chunks at the given boundaries: part p gets `s[at(p) .. at(p + 1)]`
+/// (`at` non-decreasing from `at(0) = 0`, `at(PARTS)` at most `s.len()`).
+pub(crate) fn chunks_at<T>(mut s: &mut [T], at: impl Fn(usize) -> usize) -> [&mut [T]; PARTS] {
+    core::array::from_fn(|p| {
+        let len = at(p + 1) - at(p);
+        let (head, tail) = core::mem::take(&mut s).split_at_mut(len);
+        s = tail;
+        head
+    })
+}
+
 /// Runs `f` on every item (one per part) through `exec`.
 ///
 /// # Errors
