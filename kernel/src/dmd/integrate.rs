@@ -271,15 +271,11 @@ pub(crate) struct Neighbours<'a> {
 }
 
 impl Neighbours<'_> {
-    /// Whether some point of `pos` has moved skin/2 or more since the lists were built (a pair
-    /// may then have closed in by a full skin). A small margin keeps rounding on the safe side.
-    /// `reference` is the slice of the references for `pos`.
-    fn moved(&self, w: &World, pos: &[[f64; 3]], reference: &[[f64; 3]]) -> bool {
-        let limit = 0.25 * self.skin * self.skin * (1.0 - 1e-6);
-        pos.iter().zip(reference.iter()).any(|(p, q)| {
-            let s = separation(w, q, p);
-            s[0] * s[0] + s[1] * s[1] + s[2] * s[2] >= limit
-        })
+    /// The squared displacement from the references at which the lists must be rebuilt: some
+    /// sphere has moved skin/2 (a pair may then have closed in by a full skin). A small margin
+    /// keeps rounding on the safe side.
+    fn limit(&self) -> f64 {
+        0.25 * self.skin * self.skin * (1.0 - 1e-6)
     }
 
     /// Whether the lists must be rebuilt whatever has moved.
@@ -868,66 +864,58 @@ struct GatherShared<'a> {
 #[inline(never)]
 fn gather_part(sh: &GatherShared<'_>, out: &mut GatherPart<'_>) {
     let first = out.first;
-    let end = first + out.vel.len();
+    let m = out.vel.len();
+    let end = first + m;
     let nb = sh.nb;
     let load = &sh.load[..sh.load.len().min(u32::MAX as usize)];
+    let (rev, slot_of) = (&*nb.rev, sh.slot_of);
+    // The part's arrays sliced to its m particles once, so that indexing them by k < m needs no
+    // bounds check.
+    let rev_start = &nb.rev_start[first..=end];
+    let count = &sh.count[first..end];
+    let floor_on = &sh.floor_on[first..end];
+    let floor_load = &sh.floor_load[first..end];
+    let half = &sh.half[first..end];
+    let (vel, omega) = (&mut out.vel[..m], &mut out.omega[..m]);
+    let (force, torque) = (&mut out.force[..m], &mut out.torque[..m]);
     // The part's new slots follow each other from its first particle's.
-    let mut own = load
-        .get(sh.start.get(first).map_or(0, |&s| s as usize)..)
-        .unwrap_or_default();
-    // Per particle, zipped (no bounds check per particle): the range of its entries in the
-    // turned-around lists, its contacts, its floor contact, its half-step velocities, its
-    // outputs.
-    let rev = nb.rev_start[first..=end].windows(2);
-    let floor = sh.floor_on[first..end]
-        .iter()
-        .zip(&sh.floor_load[first..end]);
-    let parts = out
-        .vel
-        .iter_mut()
-        .zip(out.omega.iter_mut())
-        .zip(out.force.iter_mut().zip(out.torque.iter_mut()));
-    let each = rev
-        .zip(&sh.count[first..end])
-        .zip(floor.zip(&sh.half[first..end]))
-        .zip(parts);
+    let mut own = sh.start.get(first).map_or(0, |&s| s as usize);
     let kick = sh.kick;
-    for (((r, &count), ((&on, floor), u)), ((vel, omega), (force, torque))) in each {
+    for k in 0..m {
         let mut s = [0.0f64; 6];
         // The contacts with lower partners: i is their j, so they push i by −f and twist it by
         // the torque; by ascending lower partner.
-        for &e in &nb.rev[r[0] as usize..r[1] as usize] {
+        for &e in &rev[rev_start[k] as usize..rev_start[k + 1] as usize] {
             // All bits set: no slot, the entry does not touch (`load` is cut below u32::MAX).
-            let l = load
-                .get(sh.slot_of[e as usize] as usize)
-                .unwrap_or(&[0.0; 6]);
+            let l = load.get(slot_of[e as usize] as usize).unwrap_or(&[0.0; 6]);
             for a in 0..3 {
                 s[a] -= l[a];
                 s[3 + a] += l[3 + a];
             }
         }
-        let (mine, rest) = own.split_at(count as usize);
-        own = rest;
-        for l in mine {
+        let next = own + count[k] as usize;
+        for l in &load[own..next] {
             for a in 0..6 {
                 s[a] += l[a];
             }
         }
-        if on == 1 {
+        own = next;
+        if floor_on[k] == 1 {
             for a in 0..6 {
-                s[a] += floor[a];
+                s[a] += floor_load[k][a];
             }
         }
+        let u = &half[k];
         let (f, t) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
-        (*vel, *omega) = match kick {
+        (vel[k], omega[k]) = match kick {
             Some((hm, hi, hg)) => (
                 [u[0] + f[0] * hm, u[1] + f[1] * hm - hg, u[2] + f[2] * hm],
                 [u[3] + t[0] * hi, u[4] + t[1] * hi, u[5] + t[2] * hi],
             ),
             None => ([u[0], u[1], u[2]], [u[3], u[4], u[5]]),
         };
-        *force = f;
-        *torque = t;
+        force[k] = f;
+        torque[k] = t;
     }
 }
 
@@ -1085,29 +1073,36 @@ pub(crate) fn step(
         let (pos, vel, force, omega, torque) = (&*b.pos, &*b.vel, &*b.force, &*b.omega, &*b.torque);
         let shared_nb = &*nb;
         let w = *w;
+        let limit = nb.limit();
         phase(exec, &mut items, |out, _| {
             // The constants in locals: captured by reference, they would be read again after
             // every store.
-            let (hm, hi, hg, dt, w) = (hm, hi, hg, dt, w);
+            let (hm, hi, hg, dt, w, limit) = (hm, hi, hg, dt, w, limit);
             let r = out.first..out.first + out.next.len();
             // Zipped, so that no array is bounds-checked per particle.
             let kick = pos[r.clone()]
                 .iter()
                 .zip(vel[r.clone()].iter().zip(force[r.clone()].iter()))
                 .zip(omega[r.clone()].iter().zip(torque[r.clone()].iter()))
-                .zip(out.next.iter_mut().zip(out.half.iter_mut()));
-            for (((p, (v, f)), (o, t)), (next, half)) in kick {
+                .zip(out.next.iter_mut().zip(out.half.iter_mut()))
+                .zip(shared_nb.reference[r].iter());
+            let mut far = false;
+            for ((((p, (v, f)), (o, t)), (next, half)), q) in kick {
                 let vh = [v[0] + f[0] * hm, v[1] + f[1] * hm - hg, v[2] + f[2] * hm];
                 let wh = [o[0] + t[0] * hi, o[1] + t[1] * hi, o[2] + t[2] * hi];
-                *next = [
+                let x = [
                     World::wrap(p[0] + vh[0] * dt, w.lx),
                     p[1] + vh[1] * dt,
                     World::wrap(p[2] + vh[2] * dt, w.lz),
                 ];
+                *next = x;
                 *half = [vh[0], vh[1], vh[2], wh[0], wh[1], wh[2]];
+                // The skin test, in the same pass (`Neighbours::moved`'s, without its early
+                // exit; its answer is not needed when the lists are rebuilt anyway).
+                let s = separation(&w, q, &x);
+                far |= s[0] * s[0] + s[1] * s[1] + s[2] * s[2] >= limit;
             }
-            // The skin test (not needed when the lists are rebuilt anyway).
-            out.moved = !expired && shared_nb.moved(&w, out.next, &shared_nb.reference[r]);
+            out.moved = !expired && far;
         })?;
         items.iter().any(|p| p.moved)
     };
