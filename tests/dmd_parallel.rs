@@ -178,6 +178,70 @@ fn a_part_left_unrun_refuses_the_step() {
     assert_eq!(sim.state_hash(), twin.state_hash());
 }
 
+/// The gather adds, for every neighbour-list entry naming a particle as partner, that entry's
+/// load, +0.0 when the pair does not touch (its force subtracted, its torque added). That is
+/// exact, so the bits are those of the contacts alone: a sum started at +0.0 is never −0.0 under
+/// round-to-nearest (x + y is −0.0 only if x and y both are), and s ± 0.0 = s for any other s.
+/// Checked here on long random folds full of exact cancellations, subnormals, signed zeros and
+/// infinities, with ±0.0 terms slipped in between the real ones; and the reason it needs the
+/// +0.0 start: from −0.0 the same extra term would change the sum.
+#[test]
+fn zero_terms_leave_every_sum_as_it_was() {
+    let mut x = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        x
+    };
+    for _ in 0..2_000 {
+        let len = 1 + next() as usize % 40;
+        let mut terms: Vec<f64> = Vec::with_capacity(len);
+        for k in 0..len {
+            let r = next();
+            let t = match r % 8 {
+                // A previous term again, negated: the sum may come back to exactly zero.
+                0 if k > 0 => -terms[(r >> 8) as usize % k],
+                1 => f64::from_bits(r >> 12) * if r & 1 == 0 { 1.0 } else { -1.0 }, // subnormal
+                2 => {
+                    if r & 2 == 0 {
+                        0.0
+                    } else {
+                        -0.0
+                    }
+                }
+                3 if r % 1000 == 3 => f64::INFINITY,
+                _ => ((r >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 1e3,
+            };
+            terms.push(t);
+        }
+        // `subtract`: the force side of an entry turned around (s −= l), else s += l.
+        let subtract: Vec<bool> = (0..len).map(|_| next() & 1 == 1).collect();
+        let fold = |with_zeros: bool, start: f64, next: &mut dyn FnMut() -> u64| {
+            let mut s = start;
+            for (t, &minus) in terms.iter().zip(&subtract) {
+                if with_zeros && next().is_multiple_of(3) {
+                    // A non-touching entry: its +0.0 load, subtracted or added.
+                    s = if next() & 1 == 1 { s - 0.0 } else { s + 0.0 };
+                }
+                s = if minus { s - t } else { s + t };
+                assert!(start.is_sign_negative() || s.to_bits() != (-0.0f64).to_bits());
+            }
+            s
+        };
+        let plain = fold(false, 0.0, &mut next);
+        let padded = fold(true, 0.0, &mut next);
+        assert!(
+            plain.to_bits() == padded.to_bits() || (plain.is_nan() && padded.is_nan()),
+            "{terms:?}: {plain:e} vs {padded:e}"
+        );
+    }
+    // Started at −0.0, a fold of −0.0 terms stays −0.0, and one +0.0 term more flips it.
+    let minus = -0.0f64 + -0.0 - 0.0;
+    assert_eq!(minus.to_bits(), (-0.0f64).to_bits());
+    assert_ne!((minus + 0.0).to_bits(), minus.to_bits());
+}
+
 /// The C ABI's `tapsim_dmd_set_tasks`: bad arguments refused; a host that runs every item
 /// inline gives the serial bits; one that leaves an item unrun gets the step refused with
 /// `TAPSIM_ERR_INVALID_ARGUMENT`, the state hash unchanged.

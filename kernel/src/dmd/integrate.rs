@@ -24,9 +24,13 @@
 //! check and the force pass agree to the bit.
 //!
 //! The force pass gathers the contacts into batches and evaluates the law on several at once
-//! ([`super::contact::Lanes`]), then adds them to the sums in the fixed order above. The floor
-//! contacts are gathered in a second pass, after every pair: nothing adds to i's sums after
-//! i's own pair contacts, so its floor contact is still the last term of its sums.
+//! ([`super::contact::Lanes`]), stores each contact's load by slot, then a gather adds them to
+//! the sums in the fixed order above. A step is three phases of [`super::tasks::PARTS`]
+//! particle ranges (kick and drift with the skin test; the contact law; the gather with the
+//! second half kick), each part writing only its own outputs: the lower partners' loads reach
+//! a particle through the turned-around neighbour lists (built with the lists), so no part
+//! writes another's sums. The floor contacts are gathered after the part's pairs and added
+//! last.
 
 use super::contact::{distances, History, Lanes, Springs, BATCH};
 use super::simd;
@@ -694,7 +698,8 @@ fn gather_lanes(
 /// The contact pass of one part (particles `out.first ..`): its pair contacts, found in the
 /// fixed order (particle i, its partners ascending) and gathered without a branch (every list
 /// entry is written to the next lane, which only a touching one keeps), evaluated together
-/// ([`Lanes::evaluate`]) and stored by new slot; then its floor contacts. Writes only `out`.
+/// ([`Lanes::evaluate`]) and stored by new slot, each list entry's new slot noted (all bits set
+/// if it does not touch); then its floor contacts. Writes only `out`.
 #[inline(never)]
 fn pair_part(sh: &PairShared<'_>, out: &mut PairPart<'_>, batch: &mut Batch) {
     let law = sh.law;
@@ -926,10 +931,11 @@ fn gather_part(sh: &GatherShared<'_>, out: &mut GatherPart<'_>) {
 /// swapped in.
 ///
 /// Two phases: the contact pass (each part's pair contacts, stored by slot with what they do to
-/// their lower particle, and its floor contacts), then the gather (each particle's sums, taken in
-/// the order above). So each sum receives the same terms in the same order as one contact after
-/// the other in particle order (i's pairs, then i's floor contact) would give it, whatever the
-/// executor.
+/// their lower particle, each of its list entries' new slot, and its floor contacts), then the
+/// gather (each particle's sums: through the turned-around lists the loads of its lower
+/// partners by ascending partner, then its own slots', then its floor contact's). So each sum
+/// receives the same terms in the same order as one contact after the other in particle order
+/// (i's pairs, then i's floor contact) would give it, whatever the executor.
 ///
 /// # Errors
 /// [`Error::InvalidArgument`] if the executor left a part unrun; nothing but scratch has changed
