@@ -34,7 +34,7 @@
 
 use super::contact::{distances, History, Lanes, Springs, BATCH};
 use super::simd;
-use super::tasks::{bound, chunks, chunks_at, phase, Executor, Serial, PARTS};
+use super::tasks::{bound, cuts, cuts_at, phase, Executor, Serial, PARTS};
 use crate::grid::NeighbourGrid;
 use crate::{Error, World};
 
@@ -954,15 +954,15 @@ fn forces(
     let n = b.pos.len();
     let cap = c.capacity;
     {
-        let mut count = chunks(c.next_count, n, 1).into_iter();
-        let mut start = chunks(c.next_start, n, 1).into_iter();
-        let mut partner = chunks(c.next_partner, n, cap).into_iter();
-        let mut history = chunks(c.next_history, n, cap).into_iter();
-        let mut load = chunks(c.load, n, cap).into_iter();
-        let mut slot_of = chunks_at(c.slot_of, |p| nb.first[bound(n, p)] as usize).into_iter();
-        let mut floor_on = chunks(c.next_floor_on, n, 1).into_iter();
-        let mut floor_h = chunks(c.next_floor, n, 1).into_iter();
-        let mut floor_load = chunks(b.sums, n, 1).into_iter();
+        let mut count = cuts(c.next_count, n, 1);
+        let mut start = cuts(c.next_start, n, 1);
+        let mut partner = cuts(c.next_partner, n, cap);
+        let mut history = cuts(c.next_history, n, cap);
+        let mut load = cuts(c.load, n, cap);
+        let mut slot_of = cuts_at(c.slot_of, |p| nb.first[bound(n, p)] as usize);
+        let mut floor_on = cuts(c.next_floor_on, n, 1);
+        let mut floor_h = cuts(c.next_floor, n, 1);
+        let mut floor_load = cuts(b.sums, n, 1);
         let mut items: [PairPart<'_>; PARTS] = core::array::from_fn(|p| PairPart {
             first: bound(n, p),
             count: count.next().unwrap_or_default(),
@@ -997,10 +997,10 @@ fn forces(
         })?;
     }
     {
-        let mut vel = chunks(b.next_vel, n, 1).into_iter();
-        let mut omega = chunks(b.next_omega, n, 1).into_iter();
-        let mut force = chunks(b.next_force, n, 1).into_iter();
-        let mut torque = chunks(b.next_torque, n, 1).into_iter();
+        let mut vel = cuts(b.next_vel, n, 1);
+        let mut omega = cuts(b.next_omega, n, 1);
+        let mut force = cuts(b.next_force, n, 1);
+        let mut torque = cuts(b.next_torque, n, 1);
         let mut items: [GatherPart<'_>; PARTS] = core::array::from_fn(|p| GatherPart {
             first: bound(n, p),
             vel: vel.next().unwrap_or_default(),
@@ -1068,8 +1068,8 @@ pub(crate) fn step(
     let n = b.pos.len();
     let expired = nb.expired();
     let moved = {
-        let mut next = chunks(b.next, n, 1).into_iter();
-        let mut half = chunks(b.half, n, 1).into_iter();
+        let mut next = cuts(b.next, n, 1);
+        let mut half = cuts(b.half, n, 1);
         let mut items: [KickPart<'_>; PARTS] = core::array::from_fn(|p| KickPart {
             first: bound(n, p),
             next: next.next().unwrap_or_default(),

@@ -107,20 +107,19 @@ pub(crate) fn bound(n: usize, p: usize) -> usize {
 
 /// `s` cut into the parts' chunks, part p getting the entries of particles
 /// `bound(n, p) .. bound(n, p + 1)`, `stride` entries per particle (`s` holds at least
-/// `n · stride`; anything beyond is in no chunk).
-pub(crate) fn chunks<T>(mut s: &mut [T], n: usize, stride: usize) -> [&mut [T]; PARTS] {
-    core::array::from_fn(|p| {
-        let len = (bound(n, p + 1) - bound(n, p)) * stride;
-        let (head, tail) = core::mem::take(&mut s).split_at_mut(len);
-        s = tail;
-        head
-    })
+/// `n · stride`; anything beyond is in no chunk), cut as the parts are made (no array of all
+/// the chunks is built and moved).
+pub(crate) fn cuts<T>(s: &mut [T], n: usize, stride: usize) -> impl Iterator<Item = &mut [T]> {
+    cuts_at(s, move |p| bound(n, p) * stride)
 }
 
 /// `s` cut into the parts' chunks at the given boundaries: part p gets `s[at(p) .. at(p + 1)]`
-/// (`at` non-decreasing from `at(0) = 0`, `at(PARTS)` at most `s.len()`).
-pub(crate) fn chunks_at<T>(mut s: &mut [T], at: impl Fn(usize) -> usize) -> [&mut [T]; PARTS] {
-    core::array::from_fn(|p| {
+/// (`at` non-decreasing from `at(0) = 0`, `at(PARTS)` at most `s.len()`), cut as it goes.
+pub(crate) fn cuts_at<T>(
+    mut s: &mut [T],
+    at: impl Fn(usize) -> usize,
+) -> impl Iterator<Item = &mut [T]> {
+    (0..PARTS).map(move |p| {
         let len = at(p + 1) - at(p);
         let (head, tail) = core::mem::take(&mut s).split_at_mut(len);
         s = tail;
