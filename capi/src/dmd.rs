@@ -546,14 +546,15 @@ pub unsafe extern "C" fn tapsim_dmd_advance(
     })
 }
 
-/// Items of each task a DMD step hands to the host's task system: each time step is three tasks
-/// (the first half kick and drift, the contacts, the gather and second half kick) of this many
-/// items, particle ranges fixed by the kernel whatever the number of workers.
+/// Items of each task a DMD step hands to the host's task system, at most: each time step is
+/// three tasks (the first half kick and drift, the contacts, the gather and second half kick) of
+/// this many items, particle ranges fixed by the kernel whatever the number of workers (a bed of
+/// fewer than 64 × 32 spheres has fewer items, of 32 spheres each: the empty ones are left out).
 pub const TAPSIM_DMD_PARTS: u32 = 64;
 const _: () = assert!(TAPSIM_DMD_PARTS as usize == tapsim_kernel::dmd::PARTS);
 
 /// Runs the time steps of `sim` on the host's task system (as Box2D v3's `enqueueTask` /
-/// `finishTask`): each step hands three tasks of `TAPSIM_DMD_PARTS` items to
+/// `finishTask`): each step hands three tasks of at most `TAPSIM_DMD_PARTS` items to
 /// `enqueue(task, items, min_range, task_context, user)`, which starts `task(begin, end,
 /// task_context)` on disjoint ranges covering `0 .. items` (on any threads, ranges of at least
 /// `min_range` = ⌈items / workers⌉ items where it can) and returns a handle, or NULL if it ran

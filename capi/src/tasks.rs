@@ -1,5 +1,5 @@
 //! The host's task system as the kernel's executor (`tapsim_dmd_set_tasks`, the Box2D v3 shape):
-//! each phase of a DMD step is handed to the host as one task of `TAPSIM_DMD_PARTS` items by its
+//! each phase of a DMD step is handed to the host as one task of ≤ `TAPSIM_DMD_PARTS` items by its
 //! enqueue callback; the host calls the task function on disjoint ranges of items that cover
 //! them, on any of its threads, and the finish callback waits for them all.
 

@@ -34,7 +34,7 @@
 
 use super::contact::{distances, History, Lanes, Springs, BATCH};
 use super::simd;
-use super::tasks::{bound, cuts, cuts_at, phase, Executor, Serial, PARTS};
+use super::tasks::{bound, cuts, cuts_at, phase, used, Executor, Items, Serial};
 use crate::grid::NeighbourGrid;
 use crate::{Error, World};
 
@@ -444,6 +444,8 @@ pub(crate) struct Batch {
     /// A pair's old history slot, `u32::MAX` for a new contact.
     src: [u32; BATCH],
     len: usize,
+    /// Lanes whose η and μ may not be the pairs' (set by floor contacts, or not yet set).
+    floor_lanes: usize,
 }
 
 /// What the contact pass reads besides a batch: the half-step velocities, the old histories and
@@ -491,6 +493,7 @@ impl Batch {
             inv: [0.0; BATCH],
             src: [0; BATCH],
             len: 0,
+            floor_lanes: BATCH,
         }
     }
 
@@ -560,6 +563,7 @@ impl Batch {
     #[inline(never)]
     fn flush_floor(&mut self, scene: &Scene<'_>, out: &mut PairPart<'_>) {
         let len = self.len.min(BATCH);
+        self.floor_lanes = self.floor_lanes.max(len);
         let b = &mut self.lanes;
         b.evaluate(&scene.springs, len);
         for l in 0..len {
@@ -729,10 +733,15 @@ fn pair_part(sh: &PairShared<'_>, out: &mut PairPart<'_>, batch: &mut Batch) {
     };
     let first = out.first;
     let end = first + out.count.len();
+    if out.count.is_empty() {
+        return;
+    }
     // Every lane holds the pairs' η and μ (the pair flush does not write them; only the floor
-    // contacts, after the part's pairs, write others).
-    batch.lanes.eta = [law.eta_pair; BATCH];
-    batch.lanes.mu = [law.mu; BATCH];
+    // contacts, after the part's pairs, write others: those lanes are set again).
+    let dirty = batch.floor_lanes.min(BATCH);
+    batch.lanes.eta[..dirty].fill(law.eta_pair);
+    batch.lanes.mu[..dirty].fill(law.mu);
+    batch.floor_lanes = 0;
     batch.len = 0;
     batch.slot = 0;
     let screen = Screen {
@@ -963,20 +972,22 @@ fn forces(
         let mut floor_on = cuts(c.next_floor_on, n, 1);
         let mut floor_h = cuts(c.next_floor, n, 1);
         let mut floor_load = cuts(b.sums, n, 1);
-        let mut items: [PairPart<'_>; PARTS] = core::array::from_fn(|p| PairPart {
-            first: bound(n, p),
-            count: count.next().unwrap_or_default(),
-            start: start.next().unwrap_or_default(),
-            slots: Slots {
-                partner: partner.next().unwrap_or_default(),
-                history: history.next().unwrap_or_default(),
-                load: load.next().unwrap_or_default(),
-            },
-            slot_of: slot_of.next().unwrap_or_default(),
-            floor_on: floor_on.next().unwrap_or_default(),
-            floor: floor_h.next().unwrap_or_default(),
-            floor_load: floor_load.next().unwrap_or_default(),
-        });
+        let mut items: Items<PairPart<'_>> = (0..used(n))
+            .map(|p| PairPart {
+                first: bound(n, p),
+                count: count.next().unwrap_or_default(),
+                start: start.next().unwrap_or_default(),
+                slots: Slots {
+                    partner: partner.next().unwrap_or_default(),
+                    history: history.next().unwrap_or_default(),
+                    load: load.next().unwrap_or_default(),
+                },
+                slot_of: slot_of.next().unwrap_or_default(),
+                floor_on: floor_on.next().unwrap_or_default(),
+                floor: floor_h.next().unwrap_or_default(),
+                floor_load: floor_load.next().unwrap_or_default(),
+            })
+            .collect();
         let shared = PairShared {
             law,
             pos: b.pos,
@@ -1001,13 +1012,15 @@ fn forces(
         let mut omega = cuts(b.next_omega, n, 1);
         let mut force = cuts(b.next_force, n, 1);
         let mut torque = cuts(b.next_torque, n, 1);
-        let mut items: [GatherPart<'_>; PARTS] = core::array::from_fn(|p| GatherPart {
-            first: bound(n, p),
-            vel: vel.next().unwrap_or_default(),
-            omega: omega.next().unwrap_or_default(),
-            force: force.next().unwrap_or_default(),
-            torque: torque.next().unwrap_or_default(),
-        });
+        let mut items: Items<GatherPart<'_>> = (0..used(n))
+            .map(|p| GatherPart {
+                first: bound(n, p),
+                vel: vel.next().unwrap_or_default(),
+                omega: omega.next().unwrap_or_default(),
+                force: force.next().unwrap_or_default(),
+                torque: torque.next().unwrap_or_default(),
+            })
+            .collect();
         let shared = GatherShared {
             half: b.half,
             load: c.load,
@@ -1070,12 +1083,14 @@ pub(crate) fn step(
     let moved = {
         let mut next = cuts(b.next, n, 1);
         let mut half = cuts(b.half, n, 1);
-        let mut items: [KickPart<'_>; PARTS] = core::array::from_fn(|p| KickPart {
-            first: bound(n, p),
-            next: next.next().unwrap_or_default(),
-            half: half.next().unwrap_or_default(),
-            moved: false,
-        });
+        let mut items: Items<KickPart<'_>> = (0..used(n))
+            .map(|p| KickPart {
+                first: bound(n, p),
+                next: next.next().unwrap_or_default(),
+                half: half.next().unwrap_or_default(),
+                moved: false,
+            })
+            .collect();
         let (pos, vel, force, omega, torque) = (&*b.pos, &*b.vel, &*b.force, &*b.omega, &*b.torque);
         let shared_nb = &*nb;
         let w = *w;

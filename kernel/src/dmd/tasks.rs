@@ -2,7 +2,8 @@
 //!
 //! The kernel owns no threads. Each phase of a DMD step (the first half kick and drift; the
 //! contact law over the pairs and the floor; the gather of the forces and the second half kick)
-//! is cut into [`PARTS`] parts by particle range, a number fixed by the kernel, whatever the
+//! is cut into [`PARTS`] parts by particle range (of at least [`MIN_PART`] particles, so a small
+//! bed has fewer parts: the empty ones are not made), a cut fixed by the kernel whatever the
 //! number of workers. A part writes only its own outputs (its particles' entries, its range of
 //! contact slots) and reads only what no part of the same phase writes, so parts cannot race;
 //! with safe Rust the outputs are disjoint `&mut` chunks, so a race could not even compile. Every
@@ -18,8 +19,8 @@
 
 use super::integrate::Batch;
 
-/// Parts each phase of a step is cut into (by particle range). Fixed: the results do not depend
-/// on it, nor on how an executor groups the parts.
+/// Parts each phase of a step is cut into (by particle range), at most. Fixed: the results do not
+/// depend on it, nor on how an executor groups the parts.
 pub const PARTS: usize = 64;
 
 /// Scratch a thread running a group of parts keeps across them: the contact batch, made on first
@@ -98,11 +99,17 @@ impl<E: Executor + ?Sized> Executor for &mut E {
     }
 }
 
-/// First particle of part `p` of `n` (`p` in 0..=PARTS).
+/// The fewest particles a part gets (the last non-empty one may have fewer): a part has a fixed
+/// cost (its set-up, the contact batch evaluated at its end half empty), so a small bed is cut
+/// into fewer, fuller parts, the others left empty.
+pub const MIN_PART: usize = 32;
+
+/// First particle of part `p` of `n` (`p` in 0..=PARTS): `n` cut into [`PARTS`] ranges of
+/// ⌈n / PARTS⌉ particles, at least [`MIN_PART`] (the last ones shorter or empty).
 #[inline]
 pub(crate) fn bound(n: usize, p: usize) -> usize {
     // n ≤ 2²⁴ and p ≤ 64: no overflow.
-    p * n / PARTS
+    (p * n.div_ceil(PARTS).max(MIN_PART)).min(n)
 }
 
 /// `s` cut into the parts' chunks, part p getting the entries of particles
@@ -127,18 +134,35 @@ pub(crate) fn cuts_at<T>(
     })
 }
 
-/// Runs `f` on every item (one per part) through `exec`.
+/// Parts that hold particles in a bed of `n` (the later ones would be empty: they are not
+/// made, so a small bed's phase is one or a few parts, not [`PARTS`]).
+#[inline]
+pub(crate) fn used(n: usize) -> usize {
+    n.div_ceil(n.div_ceil(PARTS).max(MIN_PART))
+}
+
+/// The parts' items of a phase (at most [`PARTS`]).
+pub(crate) type Items<T> = heapless::Vec<T, PARTS>;
+
+/// Runs `f` on every item (one per part, at most [`PARTS`]) through `exec`.
 ///
 /// # Errors
 /// [`crate::Error::InvalidArgument`] if the executor returned with a part not run.
 pub(crate) fn phase<T: Send>(
     exec: &mut dyn Executor,
-    items: &mut [T; PARTS],
+    items: &mut [T],
     f: impl Fn(&mut T, &mut Scratch) + Sync,
 ) -> Result<(), crate::Error> {
     let f = &f;
-    let mut tasks = items.each_mut().map(|t| move |s: &mut Scratch| f(t, s));
-    let mut parts = tasks.each_mut().map(|t| Part::new(t as &mut Task<'_>));
+    // At most PARTS items, so neither collect can overflow.
+    let mut tasks: Items<_> = items
+        .iter_mut()
+        .map(|t| move |s: &mut Scratch| f(t, s))
+        .collect();
+    let mut parts: Items<Part<'_>> = tasks
+        .iter_mut()
+        .map(|t| Part::new(t as &mut Task<'_>))
+        .collect();
     exec.run(&mut parts);
     if parts.iter().all(Part::done) {
         Ok(())
