@@ -121,7 +121,7 @@ fn tapped(config: &DmdConfig, bed: &[u8], exec: &mut dyn Executor) -> Vec<u64> {
 
 #[test]
 fn any_executor_gives_the_serial_bits() {
-    // 200 spheres, and 40 (fewer than PARTS: most parts are empty).
+    // 200 spheres (7 parts), and 40 (2 parts: a small bed gets fewer).
     for (n, seed) in [(200, 11), (40, 12)] {
         let c = config(n, seed);
         let (hash, bed) = poured(&c, &mut Serial);
