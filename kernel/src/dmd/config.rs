@@ -434,7 +434,14 @@ impl Derived {
             // 5 state vectors (x, v, ω, F, torque) + 6 scratch (next x, v½ and ω½, force and
             // torque sums, list reference positions), pair and floor histories, the pair
             // histories being written, column scratch.
-            floats: 11 * 3 * n + History::FLOATS * (2 * slots + n) + self.columns,
+            // The parallel step's scratch (v, ω, F, torque and floor contacts being written,
+            // the pair loads by slot).
+            floats: 11 * 3 * n
+                + History::FLOATS * (2 * slots + n)
+                + self.columns
+                + 4 * 3 * n
+                + History::FLOATS * n
+                + 6 * slots,
             // slot counts and starts, partners, floor flags; the starts and partners being
             // written; both grids; the placement cell list (heads, links); the neighbour list
             // (counts, entries).
@@ -448,7 +455,13 @@ impl Derived {
                 + self.cells.cells()
                 + n
                 + n
-                + n * self.neighbour_capacity,
+                + n * self.neighbour_capacity
+                // The parallel step's scratch: counts and floor flags being written; the
+                // lists' packed entry numbers and the entries by partner (starts, entries);
+                // each entry's new slot.
+                + 2 * n
+                + 2 * (n + 1)
+                + 2 * n * self.neighbour_capacity,
         }
     }
 }

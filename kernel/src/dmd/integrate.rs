@@ -24,12 +24,17 @@
 //! check and the force pass agree to the bit.
 //!
 //! The force pass gathers the contacts into batches and evaluates the law on several at once
-//! ([`super::contact::Lanes`]), then adds them to the sums in the fixed order above. The floor
-//! contacts are gathered in a second pass, after every pair: nothing adds to i's sums after
-//! i's own pair contacts, so its floor contact is still the last term of its sums.
+//! ([`super::contact::Lanes`]), stores each contact's load by slot, then a gather adds them to
+//! the sums in the fixed order above. A step is three phases of [`super::tasks::PARTS`]
+//! particle ranges (kick and drift with the skin test; the contact law; the gather with the
+//! second half kick), each part writing only its own outputs: the lower partners' loads reach
+//! a particle through the turned-around neighbour lists (built with the lists), so no part
+//! writes another's sums. The floor contacts are gathered after the part's pairs and added
+//! last.
 
 use super::contact::{distances, History, Lanes, Springs, BATCH};
 use super::simd;
+use super::tasks::{bound, cuts, cuts_at, phase, used, Executor, Items, Serial};
 use crate::grid::NeighbourGrid;
 use crate::{Error, World};
 
@@ -46,9 +51,15 @@ pub(crate) struct Bodies<'a> {
     /// Scratch: the velocities the force pass reads, v then ω (half-step ones in a step):
     /// interleaved, so a partner's are one cache line, not two.
     pub half: &'a mut [[f64; 6]],
-    /// Scratch: the force pass's sums, force then torque (interleaved likewise), copied to
-    /// `force` and `torque` after it.
+    /// Scratch: each particle's floor contact load, force then torque (interleaved likewise),
+    /// written by the contact pass for the particles on the floor, added last by the gather.
     pub sums: &'a mut [[f64; 6]],
+    /// Scratch: v, ω, F and torque at t_{n+1} being written by the gather, swapped in once every
+    /// part of the step has run.
+    pub next_vel: &'a mut [[f64; 3]],
+    pub next_omega: &'a mut [[f64; 3]],
+    pub next_force: &'a mut [[f64; 3]],
+    pub next_torque: &'a mut [[f64; 3]],
 }
 
 /// Contact history, packed: particle i's contacts are the slots `start[i] .. start[i] + count[i]`
@@ -67,10 +78,21 @@ pub(crate) struct Contacts<'a> {
     /// 1 while particle i touches the floor (its floor history is valid).
     pub floor_on: &'a mut [u32],
     pub floor: &'a mut [[f64; 7]],
-    /// Scratch: the starts, partners and histories being written by the force pass.
+    /// Scratch: the counts, starts, partners, histories and floor contacts being written by the
+    /// contact pass. Part p of the step writes the slots `bound(n, p) · capacity ..
+    /// bound(n, p + 1) · capacity` (its particles' slots follow each other inside them).
+    pub next_count: &'a mut [u32],
     pub next_start: &'a mut [u32],
     pub next_partner: &'a mut [u32],
     pub next_history: &'a mut [[f64; 7]],
+    pub next_floor_on: &'a mut [u32],
+    pub next_floor: &'a mut [[f64; 7]],
+    /// Scratch: what each new pair contact does to its lower particle i, the force then the
+    /// torque (by new slot; the partner gets −force and +torque).
+    pub load: &'a mut [[f64; 6]],
+    /// Scratch: the new slot of each neighbour-list entry (by packed entry number,
+    /// `Neighbours::first`), `u32::MAX` if it does not touch.
+    pub slot_of: &'a mut [u32],
 }
 
 impl Contacts<'_> {
@@ -237,6 +259,13 @@ pub(crate) struct Neighbours<'a> {
     pub capacity: usize,
     pub count: &'a mut [u32],
     pub list: &'a mut [u32],
+    /// Packed entry numbers: particle i's entries are `first[i] .. first[i + 1]` (n + 1
+    /// words), in list order.
+    pub first: &'a mut [u32],
+    /// The entries naming each particle as the partner: j's are `rev[rev_start[j] ..
+    /// rev_start[j + 1]]` (n + 1 words), entries (k, j) by ascending k.
+    pub rev_start: &'a mut [u32],
+    pub rev: &'a mut [u32],
     /// Positions at the last build.
     pub reference: &'a mut [[f64; 3]],
     /// Longest list at the last build.
@@ -246,17 +275,16 @@ pub(crate) struct Neighbours<'a> {
 }
 
 impl Neighbours<'_> {
-    /// Whether some point of `pos` has moved skin/2 or more since the lists were built (a pair
-    /// may then have closed in by a full skin). A small margin keeps rounding on the safe side.
-    fn stale(&self, w: &World, pos: &[[f64; 3]]) -> bool {
-        if !self.valid || self.skin <= 0.0 {
-            return true;
-        }
-        let limit = 0.25 * self.skin * self.skin * (1.0 - 1e-6);
-        pos.iter().zip(self.reference.iter()).any(|(p, q)| {
-            let s = separation(w, q, p);
-            s[0] * s[0] + s[1] * s[1] + s[2] * s[2] >= limit
-        })
+    /// The squared displacement from the references at which the lists must be rebuilt: some
+    /// sphere has moved skin/2 (a pair may then have closed in by a full skin). A small margin
+    /// keeps rounding on the safe side.
+    fn limit(&self) -> f64 {
+        0.25 * self.skin * self.skin * (1.0 - 1e-6)
+    }
+
+    /// Whether the lists must be rebuilt whatever has moved.
+    fn expired(&self) -> bool {
+        !self.valid || self.skin <= 0.0
     }
 
     /// Rebuilds the lists from `pos` (the grid built from them, cells ≥ d + skin).
@@ -293,9 +321,42 @@ impl Neighbours<'_> {
         })?;
         // Ascending partners: the force pass merges them with the (sorted) contact slots.
         let mut longest = 0;
+        let mut total = 0u64;
         for (i, &k) in count.iter().enumerate() {
             list[i * cap..i * cap + k as usize].sort_unstable();
             longest = longest.max(k as usize);
+            total += u64::from(k);
+        }
+        // Entry numbers are u32.
+        if total > u64::from(u32::MAX) {
+            return Err(Error::Capacity);
+        }
+        // The packed entry numbers, and the turned-around index: counted per partner, the
+        // counts summed up to each partner's end, then filled from the last particle down,
+        // each entry put just before the previous one of its partner, so that every partner's
+        // entries end up by ascending lower particle (no scratch needed).
+        let (first, rev_start, rev) = (&mut *self.first, &mut *self.rev_start, &mut *self.rev);
+        first[0] = 0;
+        rev_start.fill(0);
+        for i in 0..count.len() {
+            let own = &list[i * cap..i * cap + count[i] as usize];
+            first[i + 1] = first[i] + own.len() as u32;
+            for &j in own {
+                rev_start[j as usize] += 1;
+            }
+        }
+        let mut end = 0;
+        for r in rev_start.iter_mut() {
+            end += *r;
+            *r = end;
+        }
+        for i in (0..count.len()).rev() {
+            let own = &list[i * cap..i * cap + count[i] as usize];
+            for (e, &j) in (first[i]..).zip(own) {
+                let at = &mut rev_start[j as usize];
+                *at -= 1;
+                rev[*at as usize] = e;
+            }
         }
         self.longest = longest;
         self.reference.copy_from_slice(pos);
@@ -309,9 +370,10 @@ impl Neighbours<'_> {
         &self.list[i * self.capacity..i * self.capacity + self.count[i] as usize]
     }
 
-    /// Brings the lists up to date with `pos` (rebuilt when stale, or always with a zero skin),
-    /// then checks that no particle has more contacts at `pos` than `slots`. Writes only
-    /// scratch (the lists and the grid).
+    /// Brings the lists up to date with `pos` (rebuilt when `moved` says some point has moved
+    /// skin/2 since the last build, when they are invalid, or always with a zero skin), then
+    /// checks that no particle has more contacts at `pos` than `slots`. Writes only scratch (the
+    /// lists and the grid).
     ///
     /// # Errors
     /// [`Error::Capacity`] if a list or a particle's contacts would overflow.
@@ -321,8 +383,9 @@ impl Neighbours<'_> {
         pos: &[[f64; 3]],
         grid: &mut NeighbourGrid<'_>,
         slots: usize,
+        moved: bool,
     ) -> Result<(), Error> {
-        if self.stale(w, pos) {
+        if moved || self.expired() {
             grid.build(pos)?;
             self.build(w, pos, grid)?;
         }
@@ -362,15 +425,15 @@ fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 /// The history a contact starts from, in storage form.
 const FRESH: [f64; 7] = History::FRESH.store();
 
-/// Contacts gathered by the force pass, evaluated together when the next particle's might not
-/// fit (or at the end): the law's lanes and, per lane, particle i and partner j (the floor
-/// contacts, gathered after all pairs, use only i).
-struct Batch {
+/// Contacts gathered by the contact pass, evaluated together when the next particle's might not
+/// fit (or at the end of a part): the law's lanes and, per lane, particle i and partner j (the
+/// floor contacts, gathered after the part's pairs, use only i).
+pub(crate) struct Batch {
     lanes: Lanes,
     i: [u32; BATCH],
     j: [u32; BATCH],
-    /// The new slot of the first pair lane; the next pair lanes take the slots after it (the
-    /// pairs are gathered in slot order).
+    /// The slot of the first pair lane in the part's chunk; the next pair lanes take the slots
+    /// after it (the pairs are gathered in slot order).
     slot: usize,
     /// A pair's separation r_j − r_i (minimum image) and its square.
     s: [[f64; BATCH]; 3],
@@ -381,9 +444,11 @@ struct Batch {
     /// A pair's old history slot, `u32::MAX` for a new contact.
     src: [u32; BATCH],
     len: usize,
+    /// Lanes whose η and μ may not be the pairs' (set by floor contacts, or not yet set).
+    floor_lanes: usize,
 }
 
-/// What the force pass reads besides a batch: the half-step velocities, the old histories and
+/// What the contact pass reads besides a batch: the half-step velocities, the old histories and
 /// the constants of the pair contacts.
 struct Scene<'a> {
     diameter: f64,
@@ -394,18 +459,48 @@ struct Scene<'a> {
     slip_dt: f64,
 }
 
+/// A part's outputs in the contact pass: its particles' new counts, starts and floor contacts,
+/// its chunk of the slots (partners, histories) and of the list entries' loads.
+struct PairPart<'a> {
+    first: usize,
+    count: &'a mut [u32],
+    start: &'a mut [u32],
+    slots: Slots<'a>,
+    /// The new slots of the part's particles' list entries (from the entry `nb.first[first]`).
+    slot_of: &'a mut [u32],
+    floor_on: &'a mut [u32],
+    floor: &'a mut [[f64; 7]],
+    floor_load: &'a mut [[f64; 6]],
+}
+
+/// A part's chunk of the new contact slots: partners, histories, loads.
+struct Slots<'a> {
+    partner: &'a mut [u32],
+    history: &'a mut [[f64; 7]],
+    load: &'a mut [[f64; 6]],
+}
+
 impl Batch {
-    /// Evaluates the gathered pair contacts and scatters them in gathering order: i's sums gain
-    /// f and the torque, the partner's lose f and gain the torque, the history and partner go
-    /// to the contact's new slot.
+    pub(crate) fn new() -> Self {
+        Batch {
+            lanes: Lanes::ZERO,
+            i: [0; BATCH],
+            j: [0; BATCH],
+            slot: 0,
+            s: [[0.0; BATCH]; 3],
+            r2: [0.0; BATCH],
+            dist: [0.0; BATCH],
+            inv: [0.0; BATCH],
+            src: [0; BATCH],
+            len: 0,
+            floor_lanes: BATCH,
+        }
+    }
+
+    /// Evaluates the gathered pair contacts and stores them in gathering order: the load on i
+    /// (force and torque), the history and the partner, at the contact's new slot.
     #[inline(never)]
-    fn flush(
-        &mut self,
-        scene: &Scene<'_>,
-        sums: &mut [[f64; 6]],
-        next_partner: &mut [u32],
-        next_history: &mut [[f64; 7]],
-    ) {
+    fn flush(&mut self, scene: &Scene<'_>, out: &mut Slots<'_>) {
         let len = self.len.min(BATCH);
         let r = scene.r;
         distances(&self.r2, &mut self.dist, &mut self.inv, len);
@@ -422,23 +517,15 @@ impl Batch {
         let b = &mut self.lanes;
         b.evaluate(&scene.springs, len);
         // The new slots, in gathering order (zipped: no bounds check per lane; they are long
-        // enough, at most i·capacity being taken before particle i).
-        debug_assert!(self.slot + len <= next_history.len().min(next_partner.len()));
-        let slots = next_history[self.slot..]
+        // enough, at most (i − first)·capacity being taken before particle i).
+        debug_assert!(self.slot + len <= out.history.len().min(out.partner.len()));
+        let slots = out.history[self.slot..]
             .iter_mut()
-            .zip(next_partner[self.slot..].iter_mut());
-        for (l, (history, partner)) in (0..len).zip(slots) {
-            let (f, tq) = load(b, l, r);
-            let si = &mut sums[self.i[l] as usize];
-            for a in 0..3 {
-                si[a] += f[a];
-                si[3 + a] += tq[a];
-            }
-            let sj = &mut sums[self.j[l] as usize];
-            for a in 0..3 {
-                sj[a] -= f[a];
-                sj[3 + a] += tq[a];
-            }
+            .zip(out.partner[self.slot..].iter_mut())
+            .zip(out.load[self.slot..].iter_mut());
+        for (l, ((history, partner), load)) in (0..len).zip(slots) {
+            let (f, tq) = self::load(b, l, r);
+            *load = [f[0], f[1], f[2], tq[0], tq[1], tq[2]];
             *history = b.history(l);
             *partner = self.j[l];
         }
@@ -446,22 +533,19 @@ impl Batch {
         self.len = 0;
     }
 
-    /// Evaluates the gathered floor contacts (set when gathered) and scatters them in gathering
-    /// order: i's sums gain f and the torque, the history goes to i's floor history.
+    /// Evaluates the gathered floor contacts (set when gathered) and stores them in gathering
+    /// order: the load on i and its floor history.
     #[inline(never)]
-    fn flush_floor(&mut self, scene: &Scene<'_>, sums: &mut [[f64; 6]], floor: &mut [[f64; 7]]) {
+    fn flush_floor(&mut self, scene: &Scene<'_>, out: &mut PairPart<'_>) {
         let len = self.len.min(BATCH);
+        self.floor_lanes = self.floor_lanes.max(len);
         let b = &mut self.lanes;
         b.evaluate(&scene.springs, len);
         for l in 0..len {
             let (f, tq) = load(b, l, scene.r);
-            let i = self.i[l] as usize;
-            let si = &mut sums[i];
-            for a in 0..3 {
-                si[a] += f[a];
-                si[3 + a] += tq[a];
-            }
-            floor[i] = b.history(l);
+            let i = self.i[l] as usize - out.first;
+            out.floor_load[i] = [f[0], f[1], f[2], tq[0], tq[1], tq[2]];
+            out.floor[i] = b.history(l);
         }
         self.len = 0;
     }
@@ -482,145 +566,225 @@ fn load(b: &Lanes, l: usize, r: f64) -> ([f64; 3], [f64; 3]) {
     (f, cross(&rn, &t))
 }
 
-/// Forces and torques at `pos` from the contacts among the listed pairs (lists covering `pos`,
-/// slots checked by [`Neighbours::cover`]), with the slip `v_rel · slip_dt` from the velocities
-/// in `half`, summed into `sums` (which the caller has zeroed); writes the new contact slots and
-/// swaps them in. Cannot fail.
-///
-/// The pair contacts are found in the fixed order (particle i, its partners ascending) and
-/// gathered without a branch (every list entry is written to the next lane, which only a
-/// touching one keeps), evaluated together ([`Lanes::evaluate`]), then added to the sums in that
-/// same order; the floor contacts follow in a pass of their own (particle by particle, each the
-/// last term of its particle's sums). So each sum receives the same terms in the same order as
-/// one contact after the other (i's pairs, then i's floor contact) would give it.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn forces(
-    law: &Law,
-    pos: &[[f64; 3]],
-    half: &[[f64; 6]],
-    sums: &mut [[f64; 6]],
-    c: &mut Contacts<'_>,
-    nb: &Neighbours<'_>,
-    floor: Floor,
+/// What every part of the contact pass reads.
+struct PairShared<'a> {
+    law: &'a Law,
+    pos: &'a [[f64; 3]],
+    half: &'a [[f64; 6]],
+    /// The old contacts.
+    count: &'a [u32],
+    start: &'a [u32],
+    partner: &'a [u32],
+    history: &'a [[f64; 7]],
+    floor_on: &'a [u32],
+    floor: &'a [[f64; 7]],
+    capacity: usize,
+    nb: &'a Neighbours<'a>,
+    at: Floor,
     slip_dt: f64,
-) {
+}
+
+/// What the gathering loop reads for every particle of a part (see [`pair_part`]): the touching
+/// test's bounds, the positions, the old contacts' partners and the last slot.
+struct Screen<'a> {
+    world: World,
+    sure: f64,
+    band: f64,
+    cut: f64,
+    pos: &'a [[f64; 3]],
+    partners: &'a [u32],
+    last: usize,
+}
+
+/// The particle being gathered: its index, its old slots (count and first) and the global
+/// number of its first new slot.
+#[derive(Clone, Copy)]
+struct Particle {
+    i: usize,
+    old: usize,
+    base: usize,
+    at: usize,
+}
+
+/// Gathers particle `p.i`'s list entries `list` into the batch (see [`pair_part`]) and writes
+/// each entry's new slot into `slot_of` (one per entry; `u32::MAX`, no slot, for one that does
+/// not touch). Returns its number of contacts. A function of its own so that its arguments,
+/// the batch above all, are known not to overlap the slices it reads.
+#[inline(always)]
+fn gather_lanes(
+    batch: &mut Batch,
+    slot_of: &mut [u32],
+    list: &[u32],
+    sc: &Screen<'_>,
+    p: Particle,
+) -> usize {
+    let pi = sc.pos[p.i];
+    let d2 = sc.world.diameter * sc.world.diameter;
+    let mut from = 0usize;
+    let mut len = batch.len;
+    let len0 = len;
+    // A lane's contact takes the slot p.at + (lane − len0): the count of contacts is that of
+    // the kept lanes.
+    let off = (p.at as u32).wrapping_sub(len0 as u32);
+    for (&j, slot) in list.iter().zip(slot_of.iter_mut()) {
+        let s = separation(&sc.world, &pi, &sc.pos[j as usize]);
+        let r2 = dot(&s, &s);
+        // Touching iff r² < d²(1 + 10⁻⁹) and d − √r² > 0. Below d²(1 − 10⁻⁹) the second
+        // holds for sure, so the root is taken here only in a thin band around d² (rare, so
+        // a predictable branch), and for the kept pairs in the batch's second pass.
+        // The band (one comparison: a compound one would be two branches) is wider than
+        // [d²(1 − 10⁻⁹), d²(1 + 10⁻⁹)), and the test inside it the exact one.
+        let mut touching = r2 < sc.sure;
+        if (r2 - d2).abs() < sc.band {
+            touching = (r2 < sc.cut) & (sc.world.diameter - simd::sqrt1(r2) > 0.0);
+        }
+        // Both the list and the old slots ascend by partner: merge (an old partner is
+        // normally on the list, so the skip loop hardly ever runs).
+        // The read is clamped into the array and `u32::MAX` or-ed in once i's old slots are
+        // used up, by a mask from the sign of `from − old`: as a select or a compound
+        // condition, LLVM makes it a branch, and whether old slots are left is not
+        // predictable.
+        let partner_at = |from: usize| {
+            let left = ((from as i64).wrapping_sub(p.old as i64) >> 63) as u32;
+            sc.partners[(p.base + from).min(sc.last)] | !left
+        };
+        let mut cur = partner_at(from);
+        while cur < j {
+            from += 1;
+            cur = partner_at(from);
+        }
+        let found = cur == j;
+        batch.src[len] = if found {
+            (p.base + from) as u32
+        } else {
+            u32::MAX
+        };
+        from += usize::from(found);
+        for (a, &x) in s.iter().enumerate() {
+            batch.s[a][len] = x;
+        }
+        batch.r2[len] = r2;
+        batch.i[len] = p.i as u32;
+        batch.j[len] = j;
+        // The slot, or all bits set (a mask from the flag: no select).
+        *slot = off.wrapping_add(len as u32) | u32::from(touching).wrapping_sub(1);
+        len += usize::from(touching);
+    }
+    batch.len = len;
+    len - len0
+}
+
+/// The contact pass of one part (particles `out.first ..`): its pair contacts, found in the
+/// fixed order (particle i, its partners ascending) and gathered without a branch (every list
+/// entry is written to the next lane, which only a touching one keeps), evaluated together
+/// ([`Lanes::evaluate`]) and stored by new slot, each list entry's new slot noted (all bits set
+/// if it does not touch); then its floor contacts. Writes only `out`.
+#[inline(never)]
+fn pair_part(sh: &PairShared<'_>, out: &mut PairPart<'_>, batch: &mut Batch) {
+    let law = sh.law;
     let w = &law.world;
     let r = w.radius();
     let cut = touch2(w);
     let d2 = w.diameter * w.diameter;
     let (sure, band) = (d2 * (1.0 - 1e-9), d2 * 2e-9);
+    let nb = sh.nb;
     // The most pair contacts a particle can have (checked by `cover`).
-    let per_particle = c.capacity.min(BATCH);
+    let per_particle = sh.capacity.min(BATCH);
     // The last slot (the slot arrays are never empty).
-    let last = c.partner.len() - 1;
-    let partners = &*c.partner;
-    let springs = Springs {
-        k1: law.k1,
-        k2: law.k2,
-        plastic: law.plastic,
-        kt0: law.kt0,
-    };
+    let last = sh.partner.len() - 1;
+    let partners = sh.partner;
     let scene = Scene {
         diameter: w.diameter,
-        half,
-        history: c.history,
-        springs,
+        half: sh.half,
+        history: sh.history,
+        springs: Springs {
+            k1: law.k1,
+            k2: law.k2,
+            plastic: law.plastic,
+            kt0: law.kt0,
+        },
         r,
-        slip_dt,
+        slip_dt: sh.slip_dt,
     };
-    let mut batch = Batch {
-        lanes: Lanes::ZERO,
-        i: [0; BATCH],
-        j: [0; BATCH],
-        slot: 0,
-        s: [[0.0; BATCH]; 3],
-        r2: [0.0; BATCH],
-        dist: [0.0; BATCH],
-        inv: [0.0; BATCH],
-        src: [0; BATCH],
-        len: 0,
-    };
+    let first = out.first;
+    let end = first + out.count.len();
+    if out.count.is_empty() {
+        return;
+    }
     // Every lane holds the pairs' η and μ (the pair flush does not write them; only the floor
-    // pass, after all pairs, writes others).
-    batch.lanes.eta = [law.eta_pair; BATCH];
-    batch.lanes.mu = [law.mu; BATCH];
-    let mut at = 0usize;
-    for i in 0..pos.len() {
+    // contacts, after the part's pairs, write others: those lanes are set again).
+    let dirty = batch.floor_lanes.min(BATCH);
+    batch.lanes.eta[..dirty].fill(law.eta_pair);
+    batch.lanes.mu[..dirty].fill(law.mu);
+    batch.floor_lanes = 0;
+    batch.len = 0;
+    batch.slot = 0;
+    let screen = Screen {
+        world: *w,
+        sure,
+        band,
+        cut,
+        pos: sh.pos,
+        partners,
+        last,
+    };
+    // The part's slots start at first·capacity.
+    let mut at = first * sh.capacity;
+    // Per particle: its old slots (count, first), its list, its new slots (first, count), all
+    // zipped (no bounds check per particle); its entries' new slots follow the previous
+    // particle's.
+    let olds = sh.count[first..end].iter().zip(&sh.start[first..end]);
+    let lists = nb.count[first..end]
+        .iter()
+        .zip(nb.list[first * nb.capacity..end * nb.capacity].chunks_exact(nb.capacity));
+    let news = out.start.iter_mut().zip(out.count.iter_mut());
+    let mut slot_of = &mut *out.slot_of;
+    for (i, (((&old, &base), (&len, list)), (start, count))) in
+        (first..).zip(olds.zip(lists).zip(news))
+    {
         if batch.len + per_particle > BATCH {
-            batch.flush(&scene, sums, c.next_partner, c.next_history);
+            batch.flush(&scene, &mut out.slots);
         }
-        let pi = pos[i];
-        // i's slots, sliced once (one bounds check per particle, not per contact).
-        let old = c.count[i] as usize;
-        let base = c.start[i] as usize;
         // The new slots follow the previous particle's: at ≤ i·capacity, so they fit.
-        c.next_start[i] = at as u32;
-        let (mut from, mut k) = (0usize, 0usize);
-        let mut len = batch.len;
-        for &j in nb.of(i) {
-            let s = separation(w, &pi, &pos[j as usize]);
-            let r2 = dot(&s, &s);
-            // Touching iff r² < d²(1 + 10⁻⁹) and d − √r² > 0. Below d²(1 − 10⁻⁹) the second
-            // holds for sure, so the root is taken here only in a thin band around d² (rare, so
-            // a predictable branch), and for the kept pairs in the batch's second pass.
-            // The band (one comparison: a compound one would be two branches) is wider than
-            // [d²(1 − 10⁻⁹), d²(1 + 10⁻⁹)), and the test inside it the exact one.
-            let mut touching = r2 < sure;
-            if (r2 - d2).abs() < band {
-                touching = (r2 < cut) & (w.diameter - simd::sqrt1(r2) > 0.0);
-            }
-            // Both the list and the old slots ascend by partner: merge (an old partner is
-            // normally on the list, so the skip loop hardly ever runs).
-            // The read is clamped into the array and `u32::MAX` or-ed in once i's old slots are
-            // used up, by a mask from the sign of `from − old`: as a select or a compound
-            // condition, LLVM makes it a branch, and whether old slots are left is not
-            // predictable.
-            let partner_at = |from: usize| {
-                let left = ((from as i64).wrapping_sub(old as i64) >> 63) as u32;
-                partners[(base + from).min(last)] | !left
-            };
-            let mut cur = partner_at(from);
-            while cur < j {
-                from += 1;
-                cur = partner_at(from);
-            }
-            let found = cur == j;
-            batch.src[len] = if found {
-                (base + from) as u32
-            } else {
-                u32::MAX
-            };
-            from += usize::from(found);
-            for (a, &x) in s.iter().enumerate() {
-                batch.s[a][len] = x;
-            }
-            batch.r2[len] = r2;
-            batch.i[len] = i as u32;
-            batch.j[len] = j;
-            len += usize::from(touching);
-            k += usize::from(touching);
-        }
-        batch.len = len;
-        c.count[i] = k as u32;
+        *start = at as u32;
+        let list = &list[..(len as usize).min(list.len())];
+        let rest = core::mem::take(&mut slot_of);
+        let (own, rest) = rest.split_at_mut(list.len().min(rest.len()));
+        slot_of = rest;
+        let k = gather_lanes(
+            batch,
+            own,
+            list,
+            &screen,
+            Particle {
+                i,
+                old: old as usize,
+                base: base as usize,
+                at,
+            },
+        );
+        *count = k as u32;
         at += k;
     }
-    batch.flush(&scene, sums, c.next_partner, c.next_history);
+    batch.flush(&scene, &mut out.slots);
 
     // The floor: a sphere of infinite mass and radius below i, n = −ŷ; the slip and the normal
-    // velocity as v_rel = ẏ_f ŷ − v_i − R ω_i × n gives them. In a pass of its own: nothing
-    // adds to i's sums after i's own contacts, so its floor contact is still the last term.
-    for (i, (pi, hi)) in pos.iter().zip(half.iter()).enumerate() {
+    // velocity as v_rel = ẏ_f ŷ − v_i − R ω_i × n gives them. Its load is added to i's sums
+    // after all of i's pair contacts, by the gather.
+    let floor = sh.at;
+    for i in first..end {
+        let (pi, hi) = (&sh.pos[i], &sh.half[i]);
         let alpha = r - (pi[1] - floor.height);
         if alpha <= 0.0 {
-            c.floor_on[i] = 0;
+            out.floor_on[i - first] = 0;
             continue;
         }
         if batch.len == BATCH {
-            batch.flush_floor(&scene, sums, c.floor);
+            batch.flush_floor(&scene, out);
         }
         let (vi, oi) = ([hi[0], hi[1], hi[2]], [hi[3], hi[4], hi[5]]);
-        let h = if c.floor_on[i] == 1 {
-            c.floor[i]
+        let h = if sh.floor_on[i] == 1 {
+            sh.floor[i]
         } else {
             FRESH
         };
@@ -631,7 +795,7 @@ pub(crate) fn forces(
             floor.velocity - vi[1] - r * spin[1],
             -vi[2] - r * spin[2],
         ];
-        let ds = [rel[0] * slip_dt, 0.0, rel[2] * slip_dt];
+        let ds = [rel[0] * sh.slip_dt, 0.0, rel[2] * sh.slip_dt];
         let len = batch.len;
         batch.lanes.set(
             len,
@@ -645,19 +809,234 @@ pub(crate) fn forces(
         );
         batch.i[len] = i as u32;
         batch.len = len + 1;
-        c.floor_on[i] = 1;
+        out.floor_on[i - first] = 1;
     }
-    batch.flush_floor(&scene, sums, c.floor);
+    batch.flush_floor(&scene, out);
+}
+
+/// A part's outputs in the gather: its particles' v, ω, F and torque at t_{n+1}.
+struct GatherPart<'a> {
+    first: usize,
+    vel: &'a mut [[f64; 3]],
+    omega: &'a mut [[f64; 3]],
+    force: &'a mut [[f64; 3]],
+    torque: &'a mut [[f64; 3]],
+}
+
+/// What every part of the gather reads.
+struct GatherShared<'a> {
+    half: &'a [[f64; 6]],
+    /// The loads by new slot, the new slot of each list entry, the lists' entry numbers.
+    load: &'a [[f64; 6]],
+    slot_of: &'a [u32],
+    nb: &'a Neighbours<'a>,
+    /// The new contacts.
+    count: &'a [u32],
+    start: &'a [u32],
+    floor_on: &'a [u32],
+    floor_load: &'a [[f64; 6]],
+    /// `(h/m, h/I, h g)` of the second half kick, `None` to take the velocities as they are.
+    kick: Option<(f64, f64, f64)>,
+}
+
+/// The gather of one part: each particle's sums in the fixed order (its contacts with lower
+/// partners by ascending partner, its own contacts by ascending partner, its floor contact),
+/// exactly the terms and order of one contact after the other in particle order; then the
+/// second half kick `v = v½ + ½ a Δt`, ω likewise. Writes only `out`.
+///
+/// The contacts with lower partners are taken from the turned-around lists, so an entry that
+/// does not touch adds +0.0 (subtracts it, for the force), which leaves every sum's bits as
+/// they are. A sum starts at +0.0, and under
+/// round-to-nearest x + y is −0.0 only when x and y are both −0.0, so a sum is never −0.0; and
+/// s ± 0.0 = s for every s but −0.0 (and NaN stays NaN). So the sums are those of the contacts
+/// alone, term by term (pinned by `tests/dmd_parallel.rs` against the serial goldens).
+#[inline(never)]
+fn gather_part(sh: &GatherShared<'_>, out: &mut GatherPart<'_>) {
+    let first = out.first;
+    let m = out.vel.len();
+    let end = first + m;
+    let nb = sh.nb;
+    let load = &sh.load[..sh.load.len().min(u32::MAX as usize)];
+    let (rev, slot_of) = (&*nb.rev, sh.slot_of);
+    // The part's arrays sliced to its m particles once, so that indexing them by k < m needs no
+    // bounds check.
+    let rev_start = &nb.rev_start[first..=end];
+    let count = &sh.count[first..end];
+    let floor_on = &sh.floor_on[first..end];
+    let floor_load = &sh.floor_load[first..end];
+    let half = &sh.half[first..end];
+    let (vel, omega) = (&mut out.vel[..m], &mut out.omega[..m]);
+    let (force, torque) = (&mut out.force[..m], &mut out.torque[..m]);
+    // The part's new slots follow each other from its first particle's.
+    let mut own = sh.start.get(first).map_or(0, |&s| s as usize);
+    let kick = sh.kick;
+    for k in 0..m {
+        let mut s = [0.0f64; 6];
+        // The contacts with lower partners: i is their j, so they push i by −f and twist it by
+        // the torque; by ascending lower partner.
+        for &e in &rev[rev_start[k] as usize..rev_start[k + 1] as usize] {
+            // All bits set: no slot, the entry does not touch (`load` is cut below u32::MAX).
+            let l = load.get(slot_of[e as usize] as usize).unwrap_or(&[0.0; 6]);
+            for a in 0..3 {
+                s[a] -= l[a];
+                s[3 + a] += l[3 + a];
+            }
+        }
+        let next = own + count[k] as usize;
+        for l in &load[own..next] {
+            for a in 0..6 {
+                s[a] += l[a];
+            }
+        }
+        own = next;
+        if floor_on[k] == 1 {
+            for a in 0..6 {
+                s[a] += floor_load[k][a];
+            }
+        }
+        let u = &half[k];
+        let (f, t) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
+        (vel[k], omega[k]) = match kick {
+            Some((hm, hi, hg)) => (
+                [u[0] + f[0] * hm, u[1] + f[1] * hm - hg, u[2] + f[2] * hm],
+                [u[3] + t[0] * hi, u[4] + t[1] * hi, u[5] + t[2] * hi],
+            ),
+            None => ([u[0], u[1], u[2]], [u[3], u[4], u[5]]),
+        };
+        force[k] = f;
+        torque[k] = t;
+    }
+}
+
+/// Forces and torques at `b.pos` from the contacts among the listed pairs (lists covering the
+/// positions, slots checked by [`Neighbours::cover`]) with the slip `v_rel · slip_dt` from the
+/// velocities in `b.half`, then v and ω at the end of the step (`kick`, or `b.half`'s as they
+/// are); every part run by `exec`. Once all have run, the new contacts, v, ω, F and torque are
+/// swapped in.
+///
+/// Two phases: the contact pass (each part's pair contacts, stored by slot with what they do to
+/// their lower particle, each of its list entries' new slot, and its floor contacts), then the
+/// gather (each particle's sums: through the turned-around lists the loads of its lower
+/// partners by ascending partner, then its own slots', then its floor contact's). So each sum
+/// receives the same terms in the same order as one contact after the other in particle order
+/// (i's pairs, then i's floor contact) would give it, whatever the executor.
+///
+/// # Errors
+/// [`Error::InvalidArgument`] if the executor left a part unrun; nothing but scratch has changed
+/// then.
+#[allow(clippy::too_many_arguments)]
+fn forces(
+    law: &Law,
+    b: &mut Bodies<'_>,
+    c: &mut Contacts<'_>,
+    nb: &Neighbours<'_>,
+    floor: Floor,
+    slip_dt: f64,
+    kick: Option<(f64, f64, f64)>,
+    exec: &mut dyn Executor,
+) -> Result<(), Error> {
+    let n = b.pos.len();
+    let cap = c.capacity;
+    {
+        let mut count = cuts(c.next_count, n, 1);
+        let mut start = cuts(c.next_start, n, 1);
+        let mut partner = cuts(c.next_partner, n, cap);
+        let mut history = cuts(c.next_history, n, cap);
+        let mut load = cuts(c.load, n, cap);
+        let mut slot_of = cuts_at(c.slot_of, |p| nb.first[bound(n, p)] as usize);
+        let mut floor_on = cuts(c.next_floor_on, n, 1);
+        let mut floor_h = cuts(c.next_floor, n, 1);
+        let mut floor_load = cuts(b.sums, n, 1);
+        let mut items: Items<PairPart<'_>> = (0..used(n))
+            .map(|p| PairPart {
+                first: bound(n, p),
+                count: count.next().unwrap_or_default(),
+                start: start.next().unwrap_or_default(),
+                slots: Slots {
+                    partner: partner.next().unwrap_or_default(),
+                    history: history.next().unwrap_or_default(),
+                    load: load.next().unwrap_or_default(),
+                },
+                slot_of: slot_of.next().unwrap_or_default(),
+                floor_on: floor_on.next().unwrap_or_default(),
+                floor: floor_h.next().unwrap_or_default(),
+                floor_load: floor_load.next().unwrap_or_default(),
+            })
+            .collect();
+        let shared = PairShared {
+            law,
+            pos: b.pos,
+            half: b.half,
+            count: c.count,
+            start: c.start,
+            partner: c.partner,
+            history: c.history,
+            floor_on: c.floor_on,
+            floor: c.floor,
+            capacity: cap,
+            nb,
+            at: floor,
+            slip_dt,
+        };
+        phase(exec, &mut items, |out, s| {
+            pair_part(&shared, out, s.batch())
+        })?;
+    }
+    {
+        let mut vel = cuts(b.next_vel, n, 1);
+        let mut omega = cuts(b.next_omega, n, 1);
+        let mut force = cuts(b.next_force, n, 1);
+        let mut torque = cuts(b.next_torque, n, 1);
+        let mut items: Items<GatherPart<'_>> = (0..used(n))
+            .map(|p| GatherPart {
+                first: bound(n, p),
+                vel: vel.next().unwrap_or_default(),
+                omega: omega.next().unwrap_or_default(),
+                force: force.next().unwrap_or_default(),
+                torque: torque.next().unwrap_or_default(),
+            })
+            .collect();
+        let shared = GatherShared {
+            half: b.half,
+            load: c.load,
+            slot_of: c.slot_of,
+            nb,
+            count: c.next_count,
+            start: c.next_start,
+            floor_on: c.next_floor_on,
+            floor_load: b.sums,
+            kick,
+        };
+        phase(exec, &mut items, |out, _| gather_part(&shared, out))?;
+    }
+    core::mem::swap(&mut c.count, &mut c.next_count);
     core::mem::swap(&mut c.start, &mut c.next_start);
     core::mem::swap(&mut c.partner, &mut c.next_partner);
     core::mem::swap(&mut c.history, &mut c.next_history);
+    core::mem::swap(&mut c.floor_on, &mut c.next_floor_on);
+    core::mem::swap(&mut c.floor, &mut c.next_floor);
+    core::mem::swap(&mut b.vel, &mut b.next_vel);
+    core::mem::swap(&mut b.omega, &mut b.next_omega);
+    core::mem::swap(&mut b.force, &mut b.next_force);
+    core::mem::swap(&mut b.torque, &mut b.next_torque);
+    Ok(())
 }
 
-/// One velocity-Verlet step to the floor state `floor` at t_{n+1}.
+/// A part's outputs in the first half kick and drift: its particles' drifted positions and
+/// half-step velocities, and whether one of them has moved skin/2 since the lists were built.
+struct KickPart<'a> {
+    first: usize,
+    next: &'a mut [[f64; 3]],
+    half: &'a mut [[f64; 6]],
+    moved: bool,
+}
+
+/// One velocity-Verlet step to the floor state `floor` at t_{n+1}, its parts run by `exec`.
 ///
 /// # Errors
-/// [`Error::Capacity`] if the contacts at t_{n+1} would overflow a particle's slots; the state is
-/// then exactly as before the call (only scratch was written).
+/// [`Error::Capacity`] if the contacts at t_{n+1} would overflow a particle's slots;
+/// [`Error::InvalidArgument`] if the executor left a part unrun. The state is then exactly as
+/// before the call (only scratch was written).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn step(
     b: &mut Bodies<'_>,
@@ -668,51 +1047,68 @@ pub(crate) fn step(
     m: &Inertia,
     floor: Floor,
     dt: f64,
+    exec: &mut dyn Executor,
 ) -> Result<(), Error> {
     let h = 0.5 * dt;
     let (hm, hi) = (h / m.mass, h / m.inertia);
     let hg = h * m.gravity;
     let w = &law.world;
-    // Zipped, so that no array is bounds-checked per particle.
-    let kick = b
-        .pos
-        .iter()
-        .zip(b.vel.iter().zip(b.force.iter()))
-        .zip(b.omega.iter().zip(b.torque.iter()))
-        .zip(
-            b.next
-                .iter_mut()
-                .zip(b.half.iter_mut().zip(b.sums.iter_mut())),
-        );
-    for (((p, (v, f)), (o, t)), (next, (half, sums))) in kick {
-        let vh = [v[0] + f[0] * hm, v[1] + f[1] * hm - hg, v[2] + f[2] * hm];
-        let wh = [o[0] + t[0] * hi, o[1] + t[1] * hi, o[2] + t[2] * hi];
-        *next = [
-            World::wrap(p[0] + vh[0] * dt, w.lx),
-            p[1] + vh[1] * dt,
-            World::wrap(p[2] + vh[2] * dt, w.lz),
-        ];
-        *half = [vh[0], vh[1], vh[2], wh[0], wh[1], wh[2]];
-        // The force pass's sums start from zero (scratch: harmless if the step is refused).
-        *sums = [0.0; 6];
-    }
-    nb.cover(w, b.next, grid, c.capacity)?;
+    let n = b.pos.len();
+    let expired = nb.expired();
+    let moved = {
+        let mut next = cuts(b.next, n, 1);
+        let mut half = cuts(b.half, n, 1);
+        let mut items: Items<KickPart<'_>> = (0..used(n))
+            .map(|p| KickPart {
+                first: bound(n, p),
+                next: next.next().unwrap_or_default(),
+                half: half.next().unwrap_or_default(),
+                moved: false,
+            })
+            .collect();
+        let (pos, vel, force, omega, torque) = (&*b.pos, &*b.vel, &*b.force, &*b.omega, &*b.torque);
+        let shared_nb = &*nb;
+        let w = *w;
+        let limit = nb.limit();
+        phase(exec, &mut items, |out, _| {
+            // The constants in locals: captured by reference, they would be read again after
+            // every store.
+            let (hm, hi, hg, dt, w, limit) = (hm, hi, hg, dt, w, limit);
+            let r = out.first..out.first + out.next.len();
+            // Zipped, so that no array is bounds-checked per particle.
+            let kick = pos[r.clone()]
+                .iter()
+                .zip(vel[r.clone()].iter().zip(force[r.clone()].iter()))
+                .zip(omega[r.clone()].iter().zip(torque[r.clone()].iter()))
+                .zip(out.next.iter_mut().zip(out.half.iter_mut()))
+                .zip(shared_nb.reference[r].iter());
+            let mut far = false;
+            for ((((p, (v, f)), (o, t)), (next, half)), q) in kick {
+                let vh = [v[0] + f[0] * hm, v[1] + f[1] * hm - hg, v[2] + f[2] * hm];
+                let wh = [o[0] + t[0] * hi, o[1] + t[1] * hi, o[2] + t[2] * hi];
+                let x = [
+                    World::wrap(p[0] + vh[0] * dt, w.lx),
+                    p[1] + vh[1] * dt,
+                    World::wrap(p[2] + vh[2] * dt, w.lz),
+                ];
+                *next = x;
+                *half = [vh[0], vh[1], vh[2], wh[0], wh[1], wh[2]];
+                // The skin test, in the same pass (`Neighbours::moved`'s, without its early
+                // exit; its answer is not needed when the lists are rebuilt anyway).
+                let s = separation(&w, q, &x);
+                far |= s[0] * s[0] + s[1] * s[1] + s[2] * s[2] >= limit;
+            }
+            out.moved = !expired && far;
+        })?;
+        items.iter().any(|p| p.moved)
+    };
+    nb.cover(w, b.next, grid, c.capacity, moved)?;
     core::mem::swap(&mut b.pos, &mut b.next);
-    forces(law, b.pos, b.half, b.sums, c, nb, floor, dt);
-    let kick = b
-        .half
-        .iter()
-        .zip(b.sums.iter())
-        .zip(b.vel.iter_mut().zip(b.omega.iter_mut()))
-        .zip(b.force.iter_mut().zip(b.torque.iter_mut()));
-    for (((u, s), (vel, omega)), (force, torque)) in kick {
-        let (f, t) = ([s[0], s[1], s[2]], [s[3], s[4], s[5]]);
-        *vel = [u[0] + f[0] * hm, u[1] + f[1] * hm - hg, u[2] + f[2] * hm];
-        *omega = [u[3] + t[0] * hi, u[4] + t[1] * hi, u[5] + t[2] * hi];
-        *force = f;
-        *torque = t;
+    let done = forces(law, b, c, nb, floor, dt, Some((hm, hi, hg)), exec);
+    if done.is_err() {
+        core::mem::swap(&mut b.pos, &mut b.next);
     }
-    Ok(())
+    done
 }
 
 /// Velocities and angular velocities to import.
@@ -735,7 +1131,7 @@ pub(crate) fn import(
     velocities: Option<Velocities<'_>>,
 ) -> Result<(), Error> {
     nb.valid = false;
-    nb.cover(&law.world, b.next, grid, c.capacity)?;
+    nb.cover(&law.world, b.next, grid, c.capacity, true)?;
     c.count.fill(0);
     core::mem::swap(&mut b.pos, &mut b.next);
     if let Some((vel, omega)) = velocities {
@@ -749,16 +1145,6 @@ pub(crate) fn import(
     for ((u, v), o) in b.half.iter_mut().zip(b.vel.iter()).zip(b.omega.iter()) {
         *u = [v[0], v[1], v[2], o[0], o[1], o[2]];
     }
-    b.sums.fill([0.0; 6]);
-    forces(law, b.pos, b.half, b.sums, c, nb, floor, 0.0);
-    for ((s, f), t) in b
-        .sums
-        .iter()
-        .zip(b.force.iter_mut())
-        .zip(b.torque.iter_mut())
-    {
-        *f = [s[0], s[1], s[2]];
-        *t = [s[3], s[4], s[5]];
-    }
-    Ok(())
+    // On the calling thread: a serial executor runs every part.
+    forces(law, b, c, nb, floor, 0.0, None, &mut Serial)
 }

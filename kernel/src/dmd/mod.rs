@@ -22,10 +22,12 @@ mod pair;
 mod protocol;
 mod replay;
 mod simd;
+pub mod tasks;
 
 pub use config::{collision_time, DmdConfig, HalfSine, STANDARD_GRAVITY};
 pub use integrate::Floor;
 pub use protocol::{FloorDrive, FloorTable};
+pub use tasks::{Executor, Part, Serial, PARTS};
 
 use crate::grid::NeighbourGrid;
 use crate::measure::{self, Bed};
@@ -320,6 +322,10 @@ impl<'a> Dmd<'a> {
                 v.fill([0.0; 6]);
                 v
             },
+            next_vel: carve.vectors(n),
+            next_omega: carve.vectors(n),
+            next_force: carve.vectors(n),
+            next_torque: carve.vectors(n),
         };
         let history = carve
             .floats(History::FLOATS * n * cap)
@@ -349,9 +355,14 @@ impl<'a> Dmd<'a> {
                 f
             },
             floor,
+            next_count: carve.words(n),
             next_start: carve.words(n),
             next_partner: carve.words(n * cap),
             next_history,
+            next_floor_on: carve.words(n),
+            next_floor: carve.floats(History::FLOATS * n).as_chunks_mut::<7>().0,
+            load: carve.floats(6 * n * cap).as_chunks_mut::<6>().0,
+            slot_of: carve.words(n * derived.neighbour_capacity),
         };
         let grid = NeighbourGrid::new(
             derived.cells,
@@ -368,6 +379,9 @@ impl<'a> Dmd<'a> {
             capacity: derived.neighbour_capacity,
             count: carve.words(n),
             list: carve.words(n * derived.neighbour_capacity),
+            first: carve.words(n + 1),
+            rev_start: carve.words(n + 1),
+            rev: carve.words(n * derived.neighbour_capacity),
             reference: carve.vectors(n),
             longest: 0,
             valid: false,
@@ -707,6 +721,16 @@ impl<'a> Dmd<'a> {
     /// [`Error::OutOfRange`] if the state is outside [`Dmd::limits`] (only the dynamics can have
     /// put it there): nothing changes then.
     pub fn advance(&mut self, budget: u64) -> Result<Progress, Error> {
+        self.advance_on(budget, &mut Serial)
+    }
+
+    /// [`Dmd::advance`] with each step's parts run by `exec` (the host's task system, see
+    /// [`tasks`]): the same bits as [`Serial`], for any executor and number of workers.
+    ///
+    /// # Errors
+    /// As [`Dmd::advance`], and [`Error::InvalidArgument`] if `exec` returned with a part of a
+    /// step unrun: the simulation is then left just before that step.
+    pub fn advance_on(&mut self, budget: u64, exec: &mut dyn Executor) -> Result<Progress, Error> {
         if self.phase != Phase::Idle && !matches!(self.phase, Phase::Path(_)) {
             self.ensure_in_range()?;
         }
@@ -719,7 +743,7 @@ impl<'a> Dmd<'a> {
                 Phase::Tap(tap) => tap.floor_at_step(self.op.steps + 1, self.derived.dt),
                 _ => (self.floor.height, 0.0),
             };
-            self.step_to(floor.0, floor.1)?;
+            self.step_to(floor.0, floor.1, exec)?;
             used += 1;
         }
     }
@@ -737,6 +761,19 @@ impl<'a> Dmd<'a> {
         budget: u64,
         drive: &mut impl FloorDrive,
     ) -> Result<Progress, Error> {
+        self.advance_path_on(budget, drive, &mut Serial)
+    }
+
+    /// [`Dmd::advance_path`] with each step's parts run by `exec`, as [`Dmd::advance_on`].
+    ///
+    /// # Errors
+    /// As [`Dmd::advance_path`], and [`Error::InvalidArgument`] as [`Dmd::advance_on`].
+    pub fn advance_path_on(
+        &mut self,
+        budget: u64,
+        drive: &mut impl FloorDrive,
+        exec: &mut dyn Executor,
+    ) -> Result<Progress, Error> {
         match self.phase {
             Phase::Idle => return Err(Error::Idle),
             Phase::Path(_) => {}
@@ -753,7 +790,7 @@ impl<'a> Dmd<'a> {
             if !limits.floor(y, v) {
                 return Err(Error::OutOfRange);
             }
-            self.step_to(y, v)?;
+            self.step_to(y, v, exec)?;
             used += 1;
         }
         Ok(self.progress(used))
@@ -1061,7 +1098,7 @@ impl<'a> Dmd<'a> {
     }
 
     /// One step of the current operation to the floor state `(y, v)`, then its events.
-    fn step_to(&mut self, y: f64, v: f64) -> Result<(), Error> {
+    fn step_to(&mut self, y: f64, v: f64, exec: &mut dyn Executor) -> Result<(), Error> {
         let law = self.law(self.phase == Phase::Pour);
         let floor = Floor {
             height: y,
@@ -1081,6 +1118,7 @@ impl<'a> Dmd<'a> {
             &inertia,
             floor,
             self.derived.dt,
+            exec,
         )?;
         self.floor = floor;
         self.steps += 1;
