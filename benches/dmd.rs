@@ -8,7 +8,7 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use tapsim_kernel::dmd::tasks::{self, Executor, Part};
+use tapsim_cli::run::Rayon;
 use tapsim_kernel::dmd::{Dmd, DmdConfig};
 use tapsim_kernel::Storage;
 
@@ -72,28 +72,6 @@ fn dmd_step(c: &mut Criterion) {
         b.iter(|| black_box(sim.run(STEPS).expect("steps")))
     });
     g.finish();
-}
-
-/// A step's parts on `workers` threads of the current rayon pool: cut into that many contiguous
-/// groups, one `rayon::join` per cut (the calling thread runs the first group).
-struct Rayon {
-    workers: usize,
-}
-
-fn split(parts: &mut [Part<'_>], workers: usize) {
-    if workers <= 1 || parts.len() <= 1 {
-        tasks::run(parts);
-        return;
-    }
-    let left = workers / 2;
-    let (a, b) = parts.split_at_mut(parts.len() * left / workers);
-    rayon::join(|| split(a, left), || split(b, workers - left));
-}
-
-impl Executor for Rayon {
-    fn run(&mut self, parts: &mut [Part<'_>]) {
-        split(parts, self.workers);
-    }
 }
 
 fn dmd_step_parallel(c: &mut Criterion) {

@@ -43,8 +43,10 @@ pub const LEAD: u32 = 1;
 
 /// A DMD step's parts on `workers` threads of the rayon pool the caller runs in: cut into that
 /// many contiguous groups, one `rayon::join` per cut (the calling thread runs the first group).
-struct Rayon {
-    workers: usize,
+/// Public so that the `dmd_step_parallel` bench times this very executor.
+pub struct Rayon {
+    /// Threads the parts are cut for (at most the pool's size is useful).
+    pub workers: usize,
 }
 
 fn split(parts: &mut [Part<'_>], workers: usize) {
