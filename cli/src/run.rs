@@ -117,8 +117,8 @@ pub struct Record {
     pub force_bearing: f64,
 }
 
-/// One realization's history.
-#[derive(Clone, Debug, PartialEq)]
+/// One realization's history (empty by default, before the pour).
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Realization {
     /// Records of taps 0 (the pour), 1, 2, …
     pub records: Vec<Record>,
@@ -601,15 +601,7 @@ pub fn run(
             snapshot: Vec::new(),
         });
     }
-    let empty = Realization {
-        records: Vec::new(),
-        profiles: Vec::new(),
-        positions: Vec::new(),
-        velocities: Vec::new(),
-        spins: Vec::new(),
-        state_hash: 0,
-        grid_height: 0.0,
-    };
+    let empty = Realization::default();
     let mut run = Run {
         arms: settings
             .arms
@@ -934,15 +926,7 @@ fn runner<'a>(
         let done = step.map(|s| {
             s.map(|step| {
                 bar.inc(1);
-                let mut state = Realization {
-                    records: Vec::new(),
-                    profiles: Vec::new(),
-                    positions: Vec::new(),
-                    velocities: Vec::new(),
-                    spins: Vec::new(),
-                    state_hash: 0,
-                    grid_height: 0.0,
-                };
+                let mut state = Realization::default();
                 sim.fill(&mut state);
                 Done {
                     step,
